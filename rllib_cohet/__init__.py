@@ -1,0 +1,8 @@
+"""rllib-cohet: CoHet and HetGPPO for heterogeneous multi-agent RL on VMAS, as an RLlib plugin."""
+
+from rllib_cohet.threads import pin_torch_threads
+
+pin_torch_threads()
+
+__all__ = ["pin_torch_threads"]
+__version__ = "0.1.0"

@@ -1,0 +1,251 @@
+"""Per-agent MLPs (one ``nn.Sequential`` each) and a call-time stacked view to run them all at once.
+
+In RLlib every agent is its own RLModule and owns its own parameters: RLlib builds one optimizer
+per module from ``module.parameters()``. So no module may own parameters stacked across agents.
+Instead each agent owns a plain :func:`make_mlp`, and a joint forward builds a
+:class:`StackedMLP` from the agents' MLPs at call time. The stacking is ``torch.stack`` of the
+agents' live ``nn.Linear`` weights, so it is differentiable: gradients of anything computed with
+the stack flow back into each agent's own parameters. (``torch.func.stack_module_state`` instead
+returns new, detached leaves, which is what vmap-style ensembles want but not what we need.)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import torch
+from torch import nn
+
+ACTIVATIONS: dict[str, type[nn.Module]] = {
+    "tanh": nn.Tanh,
+    "relu": nn.ReLU,
+    "elu": nn.ELU,
+    "gelu": nn.GELU,
+    "silu": nn.SiLU,
+    "leaky_relu": nn.LeakyReLU,
+    "identity": nn.Identity,
+}
+
+
+def make_mlp(
+    in_dim: int,
+    hidden: Sequence[int],
+    out_dim: int,
+    activation: str = "tanh",
+    activate_last: bool = False,
+) -> nn.Sequential:
+    """One agent's MLP: ``nn.Linear`` layers with an activation module between them.
+
+    Layers use ``nn.Linear``'s default initialisation. The result is ``[..., in_dim] ->
+    [..., out_dim]``; :meth:`StackedMLP.from_mlps` runs several of them at once.
+
+    Args:
+        in_dim: Input features.
+        hidden: Hidden layer widths; ``()`` gives a single linear layer.
+        out_dim: Output features.
+        activation: Name of the activation, one of :data:`ACTIVATIONS`.
+        activate_last: Whether the activation also follows the last layer.
+
+    Raises:
+        ValueError: On an unknown ``activation``.
+    """
+    if activation not in ACTIVATIONS:
+        raise ValueError(
+            f"unknown activation {activation!r}; valid ones are {sorted(ACTIVATIONS)}"
+        )
+    dims = [in_dim, *hidden, out_dim]
+    layers: list[nn.Module] = []
+    for depth, (d_in, d_out) in enumerate(zip(dims, dims[1:], strict=False)):
+        layers.append(nn.Linear(d_in, d_out))
+        if depth < len(dims) - 2 or activate_last:
+            layers.append(ACTIVATIONS[activation]())
+    return nn.Sequential(*layers)
+
+
+def _structure(mlp: nn.Sequential, k: int) -> tuple[list[nn.Linear], nn.Module | None, bool]:
+    """Splits a :func:`make_mlp`-shaped Sequential into (linears, activation, activate_last).
+
+    Raises ValueError unless it is ``Linear (act Linear)* [act]`` with one activation type.
+    """
+    mods = list(mlp) if isinstance(mlp, nn.Sequential) else None
+    layout = "".join("L" if isinstance(m, nn.Linear) else "a" for m in mods or [])
+    acts = [m for m in mods or [] if not isinstance(m, nn.Linear)]
+    n_lin = layout.count("L")
+    if n_lin == 0 or layout not in ("La" * (n_lin - 1) + "L", "La" * n_lin):
+        raise ValueError(
+            f"agent {k}'s MLP must be an nn.Sequential of Linear layers with one activation "
+            f"module between consecutive layers (optionally one after the last), got {mlp!r}"
+        )
+    if any(type(a) is not type(acts[0]) or a.extra_repr() != acts[0].extra_repr() for a in acts):
+        raise ValueError(f"all activations of one MLP must be the same; agent {k} has {acts}")
+    linears = [m for m in mods if isinstance(m, nn.Linear)]
+    if any(lin.bias is None for lin in linears):
+        raise ValueError(f"every Linear layer must have a bias; agent {k} has {mlp!r}")
+    return linears, (acts[0] if acts else None), layout.endswith("a")
+
+
+class StackedMLP:
+    """A call-time view of ``n`` agents' MLPs with their parameters stacked on an agent axis.
+
+    Not an ``nn.Module`` and owning no parameters: build it per forward with :meth:`from_mlps`
+    from the agents' own MLPs, use it, drop it. Layer ``l`` of agent ``k`` computes
+    ``x @ weights[l][k] + biases[l][k]``; all agents run in one einsum per layer (as TorchRL's
+    MultiAgentMLP does), never a Python loop over agents.
+
+    Attributes:
+        weights: Per layer, ``[n, d_in, d_out]`` (agent ``k``'s ``nn.Linear.weight.T``).
+        biases: Per layer, ``[n, d_out]``.
+        activation: Module or callable applied between layers (and after the last one when
+            ``activate_last``).
+        activate_last: Whether the activation follows the last layer.
+    """
+
+    def __init__(
+        self,
+        weights: Sequence[torch.Tensor],
+        biases: Sequence[torch.Tensor],
+        activation: nn.Module | Callable[[torch.Tensor], torch.Tensor],
+        activate_last: bool = False,
+    ) -> None:
+        w_shapes = [tuple(w.shape) for w in weights]
+        b_shapes = [tuple(b.shape) for b in biases]
+        ok = bool(weights) and len(weights) == len(biases)
+        ok = ok and all(len(s) == 3 for s in w_shapes) and all(len(s) == 2 for s in b_shapes)
+        ok = ok and all(w[0] == w_shapes[0][0] and b == (w[0], w[2])
+                        for w, b in zip(w_shapes, b_shapes, strict=False))
+        ok = ok and all(w[2] == nxt[1] for w, nxt in zip(w_shapes, w_shapes[1:], strict=False))
+        if not ok:
+            raise ValueError(
+                "StackedMLP expects matching layers weights [n, d_in, d_out] and biases "
+                f"[n, d_out] that chain d_out -> d_in; got weights {w_shapes}, biases {b_shapes}"
+            )
+        self.weights, self.biases = list(weights), list(biases)
+        self.activation, self.activate_last = activation, activate_last
+
+    @classmethod
+    def from_mlps(cls, mlps: Sequence[nn.Sequential]) -> StackedMLP:
+        """Stacks the agents' MLPs (differentiably): agent ``k`` is ``mlps[k]``.
+
+        Args:
+            mlps: One :func:`make_mlp`-shaped ``nn.Sequential`` per agent, all with the same
+                layer widths, activation and ``activate_last``.
+
+        Returns:
+            The stacked view; gradients through it reach each ``mlps[k]``'s parameters.
+
+        Raises:
+            ValueError: On no MLPs, or MLPs that differ in structure, widths, activation,
+                dtype or device (the message says what differs).
+        """
+        if len(mlps) == 0:
+            raise ValueError("from_mlps needs at least one MLP")
+        parts = [_structure(m, k) for k, m in enumerate(mlps)]
+        lin0, act0, last0 = parts[0]
+
+        def widths(lins: list[nn.Linear]) -> list[tuple[int, int]]:
+            return [(lin.in_features, lin.out_features) for lin in lins]
+
+        def describe(k: int) -> str:
+            lins, act, last = parts[k]
+            return (f"layers {widths(lins)}, "
+                    f"activation {act!r}, activate_last={last}, "
+                    f"dtype {lins[0].weight.dtype}, device {lins[0].weight.device}")
+
+        for k, (lins, act, last) in enumerate(parts[1:], start=1):
+            differs = [
+                name for name, same in [
+                    ("layer widths", widths(lins) == widths(lin0)),
+                    ("activation", type(act) is type(act0)
+                     and (act is None or act.extra_repr() == act0.extra_repr())),
+                    ("activate_last", last == last0),
+                    ("dtype", lins[0].weight.dtype == lin0[0].weight.dtype),
+                    ("device", lins[0].weight.device == lin0[0].weight.device),
+                ] if not same
+            ]
+            if differs:
+                raise ValueError(
+                    f"MLPs differ in {', '.join(differs)}: agent 0 has {describe(0)}; "
+                    f"agent {k} has {describe(k)}"
+                )
+        layers = range(len(lin0))
+        weights = [torch.stack([lins[d].weight.T for lins, _, _ in parts]) for d in layers]
+        biases = [torch.stack([lins[d].bias for lins, _, _ in parts]) for d in layers]
+        return cls(weights, biases, act0 if act0 is not None else nn.Identity(), last0)
+
+    @property
+    def n_agents(self) -> int:
+        """Number of agents ``n``."""
+        return self.weights[0].shape[0]
+
+    @property
+    def in_dim(self) -> int:
+        """Input features per agent."""
+        return self.weights[0].shape[1]
+
+    @property
+    def out_dim(self) -> int:
+        """Output features per agent."""
+        return self.weights[-1].shape[2]
+
+    def _layers(self, x: torch.Tensor) -> torch.Tensor:
+        last = len(self.weights) - 1
+        for depth, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            x = torch.einsum("...ki,kio->...ko", x, w) + b
+            if depth < last or self.activate_last:
+                x = self.activation(x)
+        return x
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        """Agent ``k``'s input goes through agent ``k``'s MLP.
+
+        Args:
+            x: ``[..., n, in_dim]``.
+
+        Returns:
+            ``[..., n, out_dim]``.
+        """
+        if x.dim() < 2 or tuple(x.shape[-2:]) != (self.n_agents, self.in_dim):
+            raise ValueError(
+                f"StackedMLP expects x of shape [..., n={self.n_agents}, in_dim={self.in_dim}], "
+                f"got {tuple(x.shape)}"
+            )
+        return self._layers(x)
+
+    def forward_indexed(self, x: torch.Tensor, agent_idx: torch.Tensor) -> torch.Tensor:
+        """Row ``r`` goes through the MLP of agent ``agent_idx[r]``.
+
+        Rows are scattered, grouped by agent, into a zero-padded ``[M, n, in_dim]`` block
+        (``M`` = most rows any one agent has), run with the same einsum as :meth:`__call__`,
+        and gathered back. The cost is ``n * M`` rows, i.e. O(R) when agents have similar row
+        counts, instead of O(n * R) for running every agent on every row; memory stays
+        O(R * width), unlike gathering a weight matrix per row (O(R * in_dim * out_dim)).
+
+        Args:
+            x: ``[R, in_dim]``.
+            agent_idx: ``[R]`` integer agent index of each row, in ``[0, n)``.
+
+        Returns:
+            ``[R, out_dim]``.
+        """
+        if x.dim() != 2 or x.shape[1] != self.in_dim or agent_idx.shape != x.shape[:1]:
+            raise ValueError(
+                f"forward_indexed expects x [R, in_dim={self.in_dim}] and agent_idx [R], "
+                f"got x {tuple(x.shape)} and agent_idx {tuple(agent_idx.shape)}"
+            )
+        counts = torch.bincount(agent_idx, minlength=self.n_agents)
+        if counts.numel() != self.n_agents:
+            raise ValueError(
+                f"agent_idx must lie in [0, {self.n_agents}), got {counts.numel() - 1}"
+            )
+        order = torch.argsort(agent_idx, stable=True)
+        start = torch.cumsum(counts, 0) - counts  # first sorted position of each agent's rows
+        rank = torch.empty_like(agent_idx)
+        rank[order] = torch.arange(x.shape[0], device=x.device) - start[agent_idx[order]]
+        m = int(counts.max()) if x.shape[0] else 0
+        padded = x.new_zeros(m, self.n_agents, self.in_dim).index_put((rank, agent_idx), x)
+        return self._layers(padded)[rank, agent_idx]
+
+    def __repr__(self) -> str:
+        widths = [self.in_dim, *(w.shape[2] for w in self.weights)]
+        return (f"{self.__class__.__name__}(n_agents={self.n_agents}, widths={widths}, "
+                f"activation={self.activation!r}, activate_last={self.activate_last})")
