@@ -1,0 +1,58 @@
+"""Quick run: ``python -m rllib_cohet`` trains a variant on a scenario for a few iterations.
+
+A small default that finishes in about a minute on two cores; prints one line per iteration.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+from rllib_cohet.config import VARIANTS, build_ppo_config
+from rllib_cohet.envs.scenarios import SCENARIOS
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m rllib_cohet", description=__doc__)
+    parser.add_argument("--scenario", default="navigation", choices=sorted(SCENARIOS))
+    parser.add_argument("--variant", default="ippo", choices=sorted(VARIANTS))
+    parser.add_argument("--iterations", type=int, default=5)
+    parser.add_argument("--num-envs", type=int, default=60, help="VMAS sub-envs per EnvRunner")
+    parser.add_argument("--num-env-runners", type=int, default=0)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args(argv)
+
+    import ray
+
+    ray.init(num_cpus=max(2, args.num_env_runners + 1), include_dashboard=False)
+    config = build_ppo_config(
+        args.scenario,
+        args.variant,
+        num_env_runners=args.num_env_runners,
+        num_envs_per_env_runner=args.num_envs,
+        seed=args.seed,
+    )
+    algo = config.build_algo()
+    print(f"{args.variant} on {args.scenario}: {args.iterations} iterations")
+    for i in range(1, args.iterations + 1):
+        start = time.perf_counter()
+        result = algo.train()
+        runners = result["env_runners"]
+        team = runners.get("team_episode_return_mean", float("nan"))
+        returns = (
+            f"team_return {team:9.3f}  agent_return "
+            f"{runners['agent_mean_episode_return_mean']:8.3f}"
+            if team == team  # NaN when no episode ended in this iteration
+            else "(no episode ended this iteration)"
+        )
+        print(
+            f"iter {i:3d}  env_steps {int(runners['num_env_steps_sampled_lifetime']):8d}  "
+            f"{returns}  {time.perf_counter() - start:5.1f}s",
+            flush=True,
+        )
+    algo.stop()
+    ray.shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,192 @@
+"""The one place that wires RLlib: scenario + variant -> a complete ``PPOConfig``.
+
+Every entry point (tests, benchmarks, the CLI, Tune searches) builds its algorithm here.
+
+PPO defaults and where they come from (the paper gives none; the authors' reference setup,
+DESIGN.md section 4, does):
+
+=========================  =========  ========================================================
+setting                    default    source
+=========================  =========  ========================================================
+``gamma``                  0.99       reference code
+``lambda_``                0.9        reference code
+``clip_param``             0.2        reference code
+``lr``                     5e-5       reference code
+``vf_clip_param``          inf        our choice: VMAS returns are not normalised
+``use_kl_loss``            False      reference code (plain clipped PPO)
+``entropy_coeff``          0.0        RLlib default
+advantage standardisation  per agent  reference code; RLlib's GAE standardises per module
+episode length             200        the paper (``max_steps``)
+=========================  =========  ========================================================
+
+The batch sizes default to a laptop-sized run; the paper used 60000 env steps per
+iteration (``train_batch_size``), minibatch 4096 and 40-45 epochs.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from dataclasses import dataclass
+
+from ray.rllib.algorithms.ppo import PPOConfig
+from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
+from ray.rllib.core.learner.learner import Learner
+from ray.rllib.core.rl_module.multi_rl_module import MultiRLModule, MultiRLModuleSpec
+from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
+from ray.rllib.env.multi_agent_env_runner import MultiAgentEnvRunner
+
+from rllib_cohet.envs.scenarios import check_scenario_kwargs, num_agents
+from rllib_cohet.envs.vmas_batch import VmasConfig, agent_ids
+from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
+from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
+from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
+from rllib_cohet.rl_modules.hetgppo_agent_module import HETGPPO_DEFAULTS, HetGPPOAgentModule
+from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule
+
+
+@dataclass(frozen=True)
+class Variant:
+    """The parts one policy variant is made of.
+
+    Attributes:
+        agent_module: Each agent's RLModule class (``None``: RLlib's default PPO module).
+        multi_module: The MultiRLModule that runs the agents' forward passes.
+        learner: The PPO learner class.
+        communicates: Whether the agents exchange messages (gets ``comm_radius``).
+    """
+
+    agent_module: type[RLModule] | None
+    multi_module: type[MultiRLModule]
+    learner: type[Learner]
+    communicates: bool
+
+
+#: The policy variants. "hetgppo": per-agent GNN policies (Eq. 1) run jointly, with aligned
+#: minibatches; "ippo": RLlib's default PPO module per agent (MLP policy and value nets on the
+#: agent's own observation), no communication.
+VARIANTS: dict[str, Variant] = {
+    "hetgppo": Variant(HetGPPOAgentModule, HetGPPOMultiRLModule, HetGPPOLearner, True),
+    "ippo": Variant(None, MultiRLModule, PPOTorchLearner, False),
+}
+
+#: Communication radius of the GNN (and of CoHet's neighbourhoods) per scenario. Our choice:
+#: the paper gives none. VMAS worlds span about [-1, 1]^2; joint_passage's two agents are
+#: linked by a 0.5 rod, so a radius above that keeps them always in contact.
+DEFAULT_COMM_RADIUS: dict[str, float] = {
+    "flocking": 0.45,
+    "navigation": 0.45,
+    "reverse_transport": 0.45,
+    "sampling": 0.45,
+    "joint_passage": 0.6,
+    "mpe/simple_spread": 0.45,
+}
+
+ENV_RUNNERS = {"batched": VmasEnvRunner, "stock": MultiAgentEnvRunner}
+
+PPO_DEFAULTS: dict[str, Any] = {
+    "gamma": 0.99,
+    "lambda_": 0.9,
+    "clip_param": 0.2,
+    "lr": 5e-5,
+    "vf_clip_param": math.inf,
+    "use_kl_loss": False,
+    "entropy_coeff": 0.0,
+    "train_batch_size_per_learner": 6000,
+    "minibatch_size": 1000,
+    "num_epochs": 10,
+}
+
+
+def build_ppo_config(
+    scenario: str = "navigation",
+    variant: str = "hetgppo",
+    *,
+    env_config: dict[str, Any] | None = None,
+    env_runner: str = "batched",
+    num_env_runners: int = 0,
+    num_envs_per_env_runner: int = 60,
+    model_config: dict[str, Any] | None = None,
+    training: dict[str, Any] | None = None,
+    seed: int | None = None,
+    comm_radius: float | None = None,
+    vmas_device: str | None = None,
+    num_gpus_per_learner: float = 0,
+) -> PPOConfig:
+    """Builds the complete multi-agent ``PPOConfig`` for ``scenario`` and ``variant``.
+
+    Args:
+        scenario: A VMAS scenario name (see :data:`rllib_cohet.envs.SCENARIOS`).
+        variant: A key of :data:`VARIANTS`.
+        env_config: Further :class:`~rllib_cohet.envs.VmasConfig` keys (``scenario_kwargs``,
+            ``heterogeneity``, ``max_steps``, ``device``, ``seed``).
+        env_runner: ``"batched"`` (:class:`~rllib_cohet.envs.VmasEnvRunner`, the fast path)
+            or ``"stock"`` (RLlib's ``MultiAgentEnvRunner`` over one VMAS env per copy).
+        num_env_runners: Remote EnvRunners (0: sample in the driver).
+        num_envs_per_env_runner: VMAS sub-envs per EnvRunner.
+        model_config: Passed to every agent's RLModule.
+        training: Overrides of :data:`PPO_DEFAULTS` (any ``PPOConfig.training`` argument).
+        seed: RLlib's seed (envs, modules, sampling).
+        comm_radius: Communication radius of the GNN (default: :data:`DEFAULT_COMM_RADIUS`).
+        vmas_device: Torch device VMAS simulates on (``"cpu"``, ``"cuda"``); overrides
+            ``env_config["device"]``.
+        num_gpus_per_learner: GPUs for the Learner (e.g. 1 on a CUDA machine).
+
+    Returns:
+        The config; ``.build_algo()`` gives the algorithm.
+    """
+    if variant not in VARIANTS:
+        raise ValueError(f"Unknown variant {variant!r}; valid variants: {sorted(VARIANTS)}.")
+    if env_runner not in ENV_RUNNERS:
+        raise ValueError(f"Unknown env_runner {env_runner!r}; valid: {sorted(ENV_RUNNERS)}.")
+    env_config = {"scenario": scenario, **(env_config or {})}
+    if vmas_device is not None:
+        env_config["device"] = vmas_device
+    vmas_config = VmasConfig.from_dict(env_config)
+    check_scenario_kwargs(scenario, vmas_config.scenario_kwargs)
+    ids = agent_ids(num_agents(scenario, vmas_config.scenario_kwargs))
+    parts = VARIANTS[variant]
+    model_config = dict(model_config or {})
+    if parts.agent_module is HetGPPOAgentModule:
+        unknown = sorted(set(model_config) - set(HETGPPO_DEFAULTS))
+        if unknown:
+            raise ValueError(
+                f"Unknown hetgppo model_config keys {unknown}; valid: {sorted(HETGPPO_DEFAULTS)}."
+            )
+    if parts.communicates:
+        radius = DEFAULT_COMM_RADIUS[scenario] if comm_radius is None else comm_radius
+        if not radius > 0:
+            raise ValueError(f"comm_radius must be > 0, got {radius!r}.")
+        model_config.setdefault("comm_radius", float(radius))
+    training = {**PPO_DEFAULTS, **(training or {})}
+    steps_per_runner = training["train_batch_size_per_learner"] / max(1, num_env_runners)
+    fragment = max(1, math.ceil(steps_per_runner / num_envs_per_env_runner))
+    return (
+        PPOConfig()
+        .environment(VmasMultiAgentEnv, env_config=env_config, disable_env_checking=True)
+        .env_runners(
+            env_runner_cls=ENV_RUNNERS[env_runner],
+            num_env_runners=num_env_runners,
+            num_envs_per_env_runner=num_envs_per_env_runner,
+            rollout_fragment_length=fragment,
+        )
+        .multi_agent(policies=set(ids), policy_mapping_fn=_agent_is_module)
+        .rl_module(
+            rl_module_spec=MultiRLModuleSpec(
+                multi_rl_module_class=parts.multi_module,
+                rl_module_specs={
+                    aid: RLModuleSpec(module_class=parts.agent_module, model_config=model_config)
+                    for aid in ids
+                },
+            )
+        )
+        .training(**training, learner_class=parts.learner)
+        .learners(num_learners=0, num_gpus_per_learner=num_gpus_per_learner)
+        .debugging(seed=seed)
+    )
+
+
+def _agent_is_module(agent_id: str, *args: Any, **kwargs: Any) -> str:
+    """One module per agent: agent ``agent_k`` is trained by module ``agent_k``."""
+    return agent_id

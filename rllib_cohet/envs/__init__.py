@@ -1,0 +1,15 @@
+"""VMAS for RLlib: scenarios, heterogeneity, the MultiAgentEnv adapter, the batched EnvRunner."""
+
+from rllib_cohet.envs.obs_layout import ObsLayout
+from rllib_cohet.envs.scenarios import SCENARIOS
+from rllib_cohet.envs.vmas_batch import DEFAULT_MAX_STEPS, VmasBatch, VmasConfig
+from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
+
+__all__ = [
+    "DEFAULT_MAX_STEPS",
+    "SCENARIOS",
+    "ObsLayout",
+    "VmasBatch",
+    "VmasConfig",
+    "VmasMultiAgentEnv",
+]

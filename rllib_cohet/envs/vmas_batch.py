@@ -1,0 +1,160 @@
+"""One batched VMAS env as stacked tensors: the transition code both env paths share.
+
+:class:`VmasBatch` steps ``num_envs`` sub-envs of one scenario at once and speaks in tensors
+with an agent axis (``[N, n, ...]``), adds the time limit VMAS lacks, and resets finished
+sub-envs without touching the others. The RLlib :class:`~rllib_cohet.envs.VmasMultiAgentEnv`
+(stock path, ``num_envs=1``) and the batched :class:`~rllib_cohet.envs.VmasEnvRunner`
+(fast path) both sit on it, so they cannot disagree about a transition.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import torch
+import vmas
+
+from rllib_cohet.envs.heterogeneity import apply_traits, resolve_traits
+from rllib_cohet.envs.obs_layout import ObsLayout
+from rllib_cohet.envs.scenarios import check_scenario_kwargs, scenario_class
+
+#: The paper's episode length.
+DEFAULT_MAX_STEPS = 200
+
+
+@dataclass
+class VmasConfig:
+    """What defines a VMAS env; the ``env_config`` keys of our RLlib env, with defaults.
+
+    Attributes:
+        scenario: One of :data:`~rllib_cohet.envs.scenarios.SCENARIOS`.
+        scenario_kwargs: Passed to the VMAS scenario; unknown keys are an error.
+        heterogeneity: ``"preset"`` (default), ``"none"`` or a traits dict
+            (see :mod:`rllib_cohet.envs.heterogeneity`).
+        max_steps: Episode length; episodes are truncated after this many steps.
+        device: Torch device VMAS simulates on (``"cpu"`` or ``"cuda"``).
+        seed: Seed of the first reset (``None``: RLlib's ``config.debugging(seed=...)``).
+    """
+
+    scenario: str = "navigation"
+    scenario_kwargs: dict[str, Any] = field(default_factory=dict)
+    heterogeneity: Any = "preset"
+    max_steps: int = DEFAULT_MAX_STEPS
+    device: str = "cpu"
+    seed: int | None = None
+
+    @classmethod
+    def from_dict(cls, config: dict[str, Any]) -> VmasConfig:
+        """Builds a config from an ``env_config`` dict, rejecting unknown keys."""
+        valid = set(cls.__dataclass_fields__)
+        unknown = sorted(set(config) - valid)
+        if unknown:
+            raise ValueError(f"Unknown env_config keys {unknown}; valid keys: {sorted(valid)}.")
+        cfg = cls(**dict(config))
+        if not isinstance(cfg.max_steps, int) or cfg.max_steps <= 0:
+            raise ValueError(f"env_config max_steps must be a positive int, got {cfg.max_steps!r}.")
+        check_scenario_kwargs(cfg.scenario, cfg.scenario_kwargs)
+        return cfg
+
+
+def agent_ids(n_agents: int) -> list[str]:
+    """RLlib agent ids ``agent_0 .. agent_{n-1}`` (VMAS's own order)."""
+    return [f"agent_{k}" for k in range(n_agents)]
+
+
+class VmasBatch:
+    """``num_envs`` VMAS sub-envs stepped together, with tensors ``[N, n, ...]``.
+
+    Observations follow :class:`~rllib_cohet.envs.obs_layout.ObsLayout`: the scenario's
+    observation, then noise-free position and velocity.
+    """
+
+    def __init__(self, config: VmasConfig, num_envs: int) -> None:
+        self.config = config
+        self.num_envs = num_envs
+        self.env = vmas.make_env(
+            scenario_class(config.scenario)(),
+            num_envs=num_envs,
+            device=config.device,
+            continuous_actions=True,
+            terminated_truncated=True,
+            seed=config.seed,
+            **config.scenario_kwargs,
+        )
+        self.agents = self.env.agents
+        self.n_agents = len(self.agents)
+        self.agent_ids = agent_ids(self.n_agents)
+        self.traits = resolve_traits(config.scenario, config.heterogeneity, self.n_agents)
+        apply_traits(self.agents, self.traits)
+
+        obs_dims = {s.shape for s in self.env.observation_space.spaces}
+        if len(obs_dims) != 1:
+            raise ValueError(f"Agents of {config.scenario!r} differ in obs shape: {obs_dims}.")
+        (obs_shape,) = obs_dims
+        self.layout = ObsLayout(obs_dim=obs_shape[0])
+        act = self.env.action_space.spaces[0]
+        self.act_dim = act.shape[0]
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.layout.size,), np.float32)
+        self.action_space = gym.spaces.Box(
+            np.asarray(act.low, np.float32), np.asarray(act.high, np.float32), dtype=np.float32
+        )
+        self.t = torch.zeros(num_envs, dtype=torch.long, device=self.env.device)
+
+    # ---------------------------------------------------------------- observations
+
+    def observe(self) -> torch.Tensor:
+        """Current observations of all sub-envs and agents, ``[N, n, D + P + V]``."""
+        o = self.env.get_from_scenario(
+            get_observations=True, get_rewards=False, get_infos=False, get_dones=False
+        )[0]
+        return self._assemble(o)
+
+    def _assemble(self, o: list[torch.Tensor]) -> torch.Tensor:
+        p = torch.stack([a.state.pos for a in self.agents], dim=1)
+        v = torch.stack([a.state.vel for a in self.agents], dim=1)
+        return torch.cat([torch.stack(o, dim=1), p, v], dim=-1).float()
+
+    # ---------------------------------------------------------------- transitions
+
+    def reset(self, seed: int | None = None) -> torch.Tensor:
+        """Resets every sub-env (seeding first if ``seed`` is given); returns observations."""
+        if seed is not None:
+            self.env.seed(seed)
+        self.env.reset(return_observations=False)
+        self.t.zero_()
+        return self.observe()
+
+    def reset_done(self, done: torch.Tensor) -> torch.Tensor:
+        """Resets the sub-envs where ``done`` ([N] bool) holds; returns all observations.
+
+        VMAS resets either all sub-envs in one batched call or one index at a time, so
+        when all are done (the usual case: every episode is truncated at ``max_steps``) it
+        takes the batched call, else one ``reset_at`` per finished sub-env.
+        """
+        if bool(done.all()):
+            self.env.reset(return_observations=False)
+            self.t.zero_()
+        else:
+            for i in done.nonzero().flatten().tolist():
+                self.env.reset_at(i, return_observations=False)
+            self.t[done] = 0
+        return self.observe()
+
+    def step(
+        self, actions: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Steps all sub-envs with ``actions`` ``[N, n, A]`` (as applied to the env).
+
+        Returns:
+            ``(obs [N, n, D+P+V], rewards [N, n], terminated [N], truncated [N])``;
+            ``obs`` is the terminal observation where an episode ended. Truncation
+            (time limit) is only reported where the episode did not terminate.
+        """
+        actions = actions.to(self.env.device)
+        o, rewards, terminated, _, _ = self.env.step(list(actions.unbind(dim=1)))
+        self.t += 1
+        truncated = (self.t >= self.config.max_steps) & ~terminated
+        return self._assemble(o), torch.stack(rewards, dim=1).float(), terminated, truncated

@@ -1,0 +1,312 @@
+"""The batched VMAS EnvRunner: the fast sampling path.
+
+RLlib's stock :class:`MultiAgentEnvRunner` steps ``num_envs_per_env_runner`` env copies in a
+Python loop, runs its connector pipelines per step over per-env lists, and grows episode
+objects one step at a time. :class:`VmasEnvRunner` instead steps ONE VMAS env holding all
+sub-envs, calls the MultiRLModule's ``forward_exploration`` / ``forward_inference`` once per
+step for all sub-envs and agents, samples and clips the actions as one tensor, records
+stacked arrays and builds the episodes in bulk at the end
+(:mod:`rllib_cohet.envs.episode_builder`).
+
+What it gives up, on purpose: custom env-to-module / module-to-env connectors (refused at
+construction; use the stock runner with :class:`~rllib_cohet.envs.VmasMultiAgentEnv` for
+those) and the per-step ``on_episode_*`` callbacks (``on_sample_end`` is still called).
+Continuation chunks have no lookback buffer (``episode_lookback_horizon`` is not used).
+
+Metrics: RLlib's standard env-runner metrics (``episode_return_mean`` is the team return,
+summed over agents, as in RLlib; ``agent_episode_returns_mean``, ``episode_len_mean``,
+``num_env_steps_sampled(_lifetime)``, ...), plus ``team_episode_return_mean`` (sum over
+agents) and ``agent_mean_episode_return_mean`` (mean over agents).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import uuid
+from collections import defaultdict
+
+import numpy as np
+import torch
+from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
+from ray.rllib.callbacks.utils import make_callback
+from ray.rllib.core.columns import Columns
+from ray.rllib.env.multi_agent_env_runner import MultiAgentEnvRunner
+from ray.rllib.env.multi_agent_episode import MultiAgentEpisode
+from ray.rllib.utils.annotations import override
+from ray.rllib.utils.metrics import (
+    NUM_AGENT_STEPS_SAMPLED,
+    NUM_AGENT_STEPS_SAMPLED_LIFETIME,
+    NUM_ENV_STEPS_SAMPLED,
+    NUM_ENV_STEPS_SAMPLED_LIFETIME,
+    NUM_EPISODES,
+    NUM_EPISODES_LIFETIME,
+    NUM_MODULE_STEPS_SAMPLED,
+    NUM_MODULE_STEPS_SAMPLED_LIFETIME,
+    RLMODULE_INFERENCE_TIMER,
+    WEIGHTS_SEQ_NO,
+)
+from ray.rllib.utils.typing import ResultDict
+
+from rllib_cohet.envs.episode_builder import Rollout, build_episodes
+from rllib_cohet.envs.vmas_batch import VmasBatch, VmasConfig
+from rllib_cohet.envs.vmas_vector_env import VmasVectorEnv
+from rllib_cohet.threads import pin_torch_threads
+
+TEAM_EPISODE_RETURN_MEAN = "team_episode_return_mean"
+AGENT_MEAN_EPISODE_RETURN_MEAN = "agent_mean_episode_return_mean"
+
+
+class VmasEnvRunner(MultiAgentEnvRunner):
+    """Samples a batched VMAS env with one joint module forward per step.
+
+    Use it with ``config.env_runners(env_runner_cls=VmasEnvRunner)`` and
+    ``config.environment(VmasMultiAgentEnv, env_config={...})``; agent ``agent_k`` must map
+    to module ``agent_k`` (one module per agent).
+    """
+
+    @override(MultiAgentEnvRunner)
+    def __init__(self, config: AlgorithmConfig, **kwargs) -> None:
+        pin_torch_threads()
+        if config._env_to_module_connector is not None or (
+            config._module_to_env_connector is not None
+        ):
+            raise ValueError(
+                "VmasEnvRunner runs no env-to-module / module-to-env connectors; remove the "
+                "custom connector or use RLlib's MultiAgentEnvRunner with VmasMultiAgentEnv."
+            )
+        super().__init__(config=config, **kwargs)
+        if self.module is not None:
+            # Acting never trains: eval mode once, so each forward_exploration/inference
+            # call does not flip every submodule to eval and back to train.
+            self.module.foreach_module(lambda mid, m: m.eval())
+        self._done_stats: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+
+    # ------------------------------------------------------------------ env
+
+    @override(MultiAgentEnvRunner)
+    def make_env(self) -> None:
+        if self.env is not None:
+            self.env.close()
+        vmas_config = VmasConfig.from_dict(dict(self.config.env_config))
+        if vmas_config.seed is None:
+            vmas_config.seed = self._seed  # RLlib's seed, offset per worker
+        else:
+            vmas_config.seed += self.worker_index or 0
+        self.env = VmasVectorEnv(VmasBatch(vmas_config, self.config.num_envs_per_env_runner))
+        self.num_envs = self.env.num_envs
+        batch = self.env.batch
+        self._agent_ids = batch.agent_ids
+        low = torch.as_tensor(batch.action_space.low)
+        high = torch.as_tensor(batch.action_space.high)
+        self._act_low, self._act_high = low, high
+        self._needs_initial_reset = True
+        make_callback(
+            "on_environment_created",
+            callbacks_objects=self._callbacks,
+            callbacks_functions=self.config.callbacks_on_environment_created,
+            kwargs=dict(env_runner=self, metrics_logger=self.metrics, env=self.env,
+                        env_context=self.config.env_config),
+        )
+
+    @override(MultiAgentEnvRunner)
+    def make_module(self) -> None:
+        spec = self.config.get_multi_rl_module_spec(
+            env=self.env, spaces=self.get_spaces(), inference_only=True
+        )
+        # RLlib marks only its default module spec inference-only, not per-agent specs
+        # given explicitly: without this, EnvRunners would also build the value networks.
+        for module_spec in spec.rl_module_specs.values():
+            module_spec.inference_only = True
+        spec.inference_only = True
+        self.module = spec.build()
+        self.module.foreach_module(lambda mid, m: m.to(self._device))
+
+    def _reset_all(self) -> None:
+        seed = self.env.batch.config.seed if self._needs_initial_reset else None
+        self._obs = self.env.batch.reset(seed=seed)
+        n = self.num_envs
+        self._episode_ids = [uuid.uuid4().hex for _ in range(n)]
+        self._env_t = np.zeros(n, dtype=np.int64)
+        self._ep_return = torch.zeros(n, len(self._agent_ids), dtype=torch.float64)
+        self._ep_len = np.zeros(n, dtype=np.int64)
+        self._ep_start = np.full(n, time.perf_counter())
+        self._needs_initial_reset = False
+
+    # ------------------------------------------------------------------ acting
+
+    def _act(self, obs: torch.Tensor, explore: bool, random_actions: bool, t: int):
+        """``obs [N, n, S]`` -> (actions as sampled ``[N, n, A]``, to env, extra outputs)."""
+        if random_actions:
+            u = torch.rand(*obs.shape[:2], self._act_low.shape[0])
+            a = self._act_low + u * (self._act_high - self._act_low)
+            return a, a, {}
+        obs = obs.to(self._device)
+        batch = {aid: {Columns.OBS: obs[:, k]} for k, aid in enumerate(self._agent_ids)}
+        with self.metrics.log_time(RLMODULE_INFERENCE_TIMER):
+            if explore:
+                out = self.module.forward_exploration(batch, t=t)
+            else:
+                out = self.module.forward_inference(batch)
+        extra = {
+            col: torch.stack([out[aid][col] for aid in self._agent_ids], dim=1)
+            for col in out[self._agent_ids[0]]
+            if isinstance(out[self._agent_ids[0]][col], torch.Tensor)
+        }
+        a = extra.pop(Columns.ACTIONS, None)
+        if a is None:
+            module = self.module[self._agent_ids[0]]
+            dist_cls = (
+                module.get_exploration_action_dist_cls()
+                if explore
+                else module.get_inference_action_dist_cls()
+            )
+            dist = dist_cls.from_logits(extra[Columns.ACTION_DIST_INPUTS])
+            if not explore:
+                dist = dist.to_deterministic()
+            a = dist.sample()
+            extra.setdefault(Columns.ACTION_LOGP, dist.logp(a))
+        a = a.detach().cpu()
+        return a, self._to_env(a), {k: v.detach().cpu() for k, v in extra.items()}
+
+    def _to_env(self, a: torch.Tensor) -> torch.Tensor:
+        """RLlib's action post-processing (``normalize_actions`` / ``clip_actions``)."""
+        low, high = self._act_low, self._act_high
+        if self.config.normalize_actions:
+            return (low + (a + 1.0) * (high - low) / 2.0).clamp(low, high)
+        if self.config.clip_actions:
+            return a.clamp(low, high)
+        return a
+
+    # ------------------------------------------------------------------ sampling
+
+    @override(MultiAgentEnvRunner)
+    def _sample(
+        self,
+        *,
+        num_timesteps: int | None = None,
+        num_episodes: int | None = None,
+        explore: bool,
+        random_actions: bool = False,
+        force_reset: bool = False,
+    ) -> list[MultiAgentEpisode]:
+        if force_reset or num_episodes is not None or self._needs_initial_reset:
+            self._reset_all()
+        N, n = self.num_envs, len(self._agent_ids)
+        if num_timesteps is not None:
+            per_step = N * n if self.config.count_steps_by == "agent_steps" else N
+            num_steps = math.ceil(num_timesteps / per_step)
+        runners = self.config.num_env_runners or 1
+        t_global = (self.num_env_steps_sampled_lifetime // runners) * runners
+
+        obs, actions, rewards, terms, truncs = [self._obs], [], [], [], []
+        extras: dict[str, list[torch.Tensor]] = defaultdict(list)
+        final_obs: dict[tuple[int, int], np.ndarray] = {}
+        n_done, t = 0, 0
+        while (t < num_steps) if num_episodes is None else (n_done < num_episodes):
+            a, a_env, extra = self._act(obs[-1], explore, random_actions, t_global + t * N)
+            next_obs, r, term, trunc = self.env.batch.step(a_env)
+            r, term, trunc = r.cpu(), term.cpu(), trunc.cpu()
+            self._ep_return += r
+            self._ep_len += 1
+            done = term | trunc
+            if bool(done.any()):
+                idx = done.nonzero().flatten()
+                terminal = next_obs[idx.to(next_obs.device)].cpu().numpy()
+                for j, e in enumerate(idx.tolist()):
+                    final_obs[(t, e)] = terminal[j]
+                self._record_done(idx)
+                n_done += len(idx)
+                next_obs = self.env.batch.reset_done(done.to(next_obs.device))
+            actions.append(a)
+            rewards.append(r)
+            terms.append(term)
+            truncs.append(trunc)
+            for col, v in extra.items():
+                extras[col].append(v)
+            obs.append(next_obs.cpu())
+            t += 1
+        self._obs = obs[-1]
+
+        def agent_major(xs: list[torch.Tensor]) -> np.ndarray:  # [T, N, n, ...] -> [N, n, T, ...]
+            return np.ascontiguousarray(torch.stack(xs).movedim(0, 2).numpy())
+
+        extra_np = {col: agent_major(v) for col, v in extras.items()}
+        extra_np[WEIGHTS_SEQ_NO] = np.full((N, n, t), self._weights_seq_no)
+        rollout = Rollout(
+            obs=agent_major(obs),
+            actions=agent_major(actions),
+            rewards=agent_major(rewards),
+            extra=extra_np,
+            terminated=torch.stack(terms).numpy(),
+            truncated=torch.stack(truncs).numpy(),
+            final_obs=final_obs,
+        )
+        episodes = build_episodes(
+            rollout,
+            agent_ids=self._agent_ids,
+            episode_ids=self._episode_ids,
+            new_episode_id=lambda: uuid.uuid4().hex,
+            env_t=self._env_t,
+            observation_space=self.env.batch.observation_space,
+            action_space=self.env.batch.action_space,
+            include_ongoing=num_episodes is None,
+        )
+        if num_episodes is not None:
+            self._needs_initial_reset = True
+        self._log_sampled(N * t, n, rollout)
+        return episodes
+
+    def _record_done(self, idx: torch.Tensor) -> None:
+        """Stores return, length and duration of the episodes that just ended in ``idx``."""
+        now = time.perf_counter()
+        i = idx.numpy()
+        self._done_stats.append(
+            (self._ep_return[idx].numpy().copy(), self._ep_len[i].copy(), now - self._ep_start[i])
+        )
+        self._ep_return[idx] = 0.0
+        self._ep_len[i] = 0
+        self._ep_start[i] = now
+
+    def _log_sampled(self, env_steps: int, n: int, rollout: Rollout) -> None:
+        done = rollout.terminated | rollout.truncated
+        num_eps = int(done.sum())
+        m = self.metrics
+        m.log_value(NUM_ENV_STEPS_SAMPLED, env_steps, reduce="sum")
+        m.log_value(NUM_ENV_STEPS_SAMPLED_LIFETIME, env_steps, reduce="lifetime_sum",
+                    with_throughput=True)
+        m.log_value(NUM_EPISODES, num_eps, reduce="sum")
+        m.log_value(NUM_EPISODES_LIFETIME, num_eps, reduce="lifetime_sum")
+        for aid in self._agent_ids:
+            m.log_value((NUM_AGENT_STEPS_SAMPLED, aid), env_steps, reduce="sum")
+            m.log_value((NUM_AGENT_STEPS_SAMPLED_LIFETIME, aid), env_steps, reduce="lifetime_sum")
+            m.log_value((NUM_MODULE_STEPS_SAMPLED, aid), env_steps, reduce="sum")
+            m.log_value((NUM_MODULE_STEPS_SAMPLED_LIFETIME, aid), env_steps,
+                        reduce="lifetime_sum")
+
+    # ------------------------------------------------------------------ metrics
+
+    @override(MultiAgentEnvRunner)
+    def get_metrics(self) -> ResultDict:
+        if self._done_stats:
+            returns = np.concatenate([s[0] for s in self._done_stats])
+            lengths = np.concatenate([s[1] for s in self._done_stats])
+            durations = np.concatenate([s[2] for s in self._done_stats])
+            self._done_stats.clear()
+            win = max(1, math.ceil(self.config.metrics_num_episodes_for_smoothing
+                                   / (self.config.num_env_runners or 1)))
+            # Older episodes would fall out of the smoothing window anyway.
+            for ret, length, sec in zip(returns[-win:], lengths[-win:], durations[-win:],
+                                        strict=True):
+                per_agent = dict(zip(self._agent_ids, ret.tolist(), strict=True))
+                self._log_episode_metrics(
+                    int(length), float(ret.sum()), float(sec), per_agent, dict(per_agent),
+                    {aid: int(length) for aid in self._agent_ids},
+                )
+                self.metrics.log_value(TEAM_EPISODE_RETURN_MEAN, float(ret.sum()), window=win)
+                self.metrics.log_value(AGENT_MEAN_EPISODE_RETURN_MEAN, float(ret.mean()),
+                                       window=win)
+        return self.metrics.reduce()
+
+
+__all__ = ["AGENT_MEAN_EPISODE_RETURN_MEAN", "TEAM_EPISODE_RETURN_MEAN", "VmasEnvRunner"]

@@ -1,0 +1,69 @@
+"""Minibatches that stay row-aligned across agents, with shuffling on.
+
+RLlib's :class:`~ray.rllib.utils.minibatch_utils.MiniBatchCyclicIterator` shuffles each
+module's batch with its own permutation, so row ``r`` of agent 0 and row ``r`` of agent 1 come
+from different timesteps (67% of rows were misaligned in a measurement). A GNN trained on
+such minibatches silently learns from other timesteps' neighbours. This iterator draws ONE
+permutation per epoch and takes the same rows from every module's batch, so row ``r`` of
+every module is the same sub-env at the same timestep in every minibatch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import tree
+from ray.rllib.core.columns import Columns
+from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
+from ray.rllib.utils.minibatch_utils import MiniBatchCyclicIterator
+
+
+def take_rows(batch: SampleBatch, rows: np.ndarray) -> SampleBatch:
+    """The rows ``rows`` of ``batch``, in that order (a copy)."""
+    data = dict(batch)
+    infos = data.pop(Columns.INFOS, None)
+    out = SampleBatch(tree.map_structure(lambda v: v[rows], data))
+    if infos is not None:
+        out[Columns.INFOS] = [infos[i] for i in rows]
+    return out
+
+
+class AlignedMiniBatchIterator(MiniBatchCyclicIterator):
+    """Cycles through equally long module batches in one shared (shuffled) row order.
+
+    Same contract as :class:`MiniBatchCyclicIterator`: ``num_total_minibatches`` minibatches
+    of ``minibatch_size`` rows per module, a new order each time the data is used up (an
+    epoch). Every module batch must have the same number of rows; recurrent (sequence)
+    batches are not supported.
+    """
+
+    def __iter__(self) -> Iterator[MultiAgentBatch]:
+        batches = self._batch.policy_batches
+        lengths = {mid: len(b) for mid, b in batches.items()}
+        if len(set(lengths.values())) != 1:
+            raise ValueError(
+                "Aligned minibatches need equally long module batches (one row per agent "
+                f"and timestep); got rows per module {lengths}."
+            )
+        if any(Columns.SEQ_LENS in b for b in batches.values()):
+            raise ValueError("AlignedMiniBatchIterator does not support recurrent batches.")
+        n = next(iter(lengths.values()))
+        shuffle = self._shuffle_batch_per_epoch
+        order = np.random.permutation(n) if shuffle else np.arange(n)
+        cursor = 0
+        while self._minibatch_count < self._num_total_minibatches:
+            rows, need = [], self._minibatch_size
+            while need > 0:
+                take = order[cursor : cursor + need]
+                rows.append(take)
+                need -= len(take)
+                cursor += len(take)
+                if cursor >= n:  # epoch done: a new shared order
+                    cursor = 0
+                    order = np.random.permutation(n) if shuffle else order
+            rows = np.concatenate(rows)
+            yield MultiAgentBatch(
+                {mid: take_rows(b, rows) for mid, b in batches.items()}, len(self._batch)
+            )
+            self._minibatch_count += 1
