@@ -1,6 +1,7 @@
 """Quick run: ``python -m rllib_cohet`` trains a variant on a scenario for a few iterations.
 
-A small default that finishes in about a minute on two cores; prints one line per iteration.
+A small default (HetGPPO on navigation) that finishes in about a minute on two cores; prints
+one line per iteration.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from rllib_cohet.envs.scenarios import SCENARIOS
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m rllib_cohet", description=__doc__)
     parser.add_argument("--scenario", default="navigation", choices=sorted(SCENARIOS))
-    parser.add_argument("--variant", default="ippo", choices=sorted(VARIANTS))
+    parser.add_argument("--variant", default="hetgppo", choices=sorted(VARIANTS))
     parser.add_argument("--iterations", type=int, default=5)
     parser.add_argument("--num-envs", type=int, default=60, help="VMAS sub-envs per EnvRunner")
     parser.add_argument("--num-env-runners", type=int, default=0)

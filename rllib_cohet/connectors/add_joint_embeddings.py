@@ -22,7 +22,7 @@ class AddJointEmbeddings(ConnectorV2):
 
     @override(ConnectorV2)
     def __call__(self, *, rl_module, batch: dict[str, Any], **kwargs) -> Any:
-        lengths = {aid: len(b[Columns.OBS]) for aid, b in batch.items()}
+        lengths = {aid: len(batch[aid][Columns.OBS]) for aid in rl_module.agent_ids}
         if len(set(lengths.values())) != 1:
             raise ValueError(f"Agents' train batches are not row-aligned: rows {lengths}.")
         with torch.no_grad():

@@ -48,6 +48,7 @@ from ray.rllib.utils.metrics import (
 )
 from ray.rllib.utils.typing import ResultDict
 
+from rllib_cohet.envs.actions import actions_for_env
 from rllib_cohet.envs.episode_builder import Rollout, build_episodes
 from rllib_cohet.envs.vmas_batch import VmasBatch, VmasConfig
 from rllib_cohet.envs.vmas_vector_env import VmasVectorEnv
@@ -170,13 +171,10 @@ class VmasEnvRunner(MultiAgentEnvRunner):
         return a, self._to_env(a), {k: v.detach().cpu() for k, v in extra.items()}
 
     def _to_env(self, a: torch.Tensor) -> torch.Tensor:
-        """RLlib's action post-processing (``normalize_actions`` / ``clip_actions``)."""
-        low, high = self._act_low, self._act_high
-        if self.config.normalize_actions:
-            return (low + (a + 1.0) * (high - low) / 2.0).clamp(low, high)
-        if self.config.clip_actions:
-            return a.clamp(low, high)
-        return a
+        return actions_for_env(
+            a, self._act_low, self._act_high,
+            normalize=self.config.normalize_actions, clip=self.config.clip_actions,
+        )
 
     # ------------------------------------------------------------------ sampling
 

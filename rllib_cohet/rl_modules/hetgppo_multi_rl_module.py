@@ -33,10 +33,14 @@ class HetGPPOMultiRLModule(MultiRLModule):
     @override(MultiRLModule)
     def setup(self) -> None:
         super().setup()
-        self.agent_ids = sorted(self._rl_modules, key=_agent_index)
-        modules = [self._rl_modules[aid] for aid in self.agent_ids]
-        if not all(isinstance(m, HetGPPOAgentModule) for m in modules):
+        # The agents; other modules (e.g. CoHet's learner-only dynamics models) run alone.
+        self.agent_ids = sorted(
+            (mid for mid, m in self._rl_modules.items() if isinstance(m, HetGPPOAgentModule)),
+            key=_agent_index,
+        )
+        if not self.agent_ids:
             raise ValueError("HetGPPOMultiRLModule needs a HetGPPOAgentModule per agent.")
+        modules = [self._rl_modules[aid] for aid in self.agent_ids]
         layouts = {m.layout for m in modules}
         radii = {m.comm_radius for m in modules}
         if len(layouts) != 1 or len(radii) != 1:
@@ -91,7 +95,10 @@ class HetGPPOMultiRLModule(MultiRLModule):
 
     @override(MultiRLModule)
     def _forward_train(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
-        return self._joint_forward(batch)
+        out = self._joint_forward(batch)
+        for mid in batch.keys() - set(self.agent_ids):
+            out[mid] = self._rl_modules[mid].forward_train(batch[mid], **kwargs)
+        return out
 
 
 def _agent_index(agent_id: str) -> int:
