@@ -41,7 +41,9 @@ from rllib_cohet.envs.scenarios import check_scenario_kwargs, num_agents
 from rllib_cohet.envs.vmas_batch import VmasConfig, agent_ids
 from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
 from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
+from rllib_cohet.learners.cohet_learner import COHET_LEARNERS
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
+from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID, CoHetDynamicsModule
 from rllib_cohet.rl_modules.hetgppo_agent_module import HETGPPO_DEFAULTS, HetGPPOAgentModule
 from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule
 
@@ -63,12 +65,33 @@ class Variant:
     communicates: bool
 
 
-#: The policy variants. "hetgppo": per-agent GNN policies (Eq. 1) run jointly, with aligned
+#: The policies. "hetgppo": per-agent GNN policies (Eq. 1) run jointly, with aligned
 #: minibatches; "ippo": RLlib's default PPO module per agent (MLP policy and value nets on the
 #: agent's own observation), no communication.
-VARIANTS: dict[str, Variant] = {
+POLICIES: dict[str, Variant] = {
     "hetgppo": Variant(HetGPPOAgentModule, HetGPPOMultiRLModule, HetGPPOLearner, True),
     "ippo": Variant(None, MultiRLModule, PPOTorchLearner, False),
+}
+
+#: CoHet's intrinsic rewards, each combined with a policy (``policy=``, default "hetgppo"):
+#: variant name -> the ``variant`` argument of :func:`rllib_cohet.intrinsic.intrinsic_reward`.
+INTRINSIC: dict[str, str] = {"cohet_team": "team", "cohet_self": "self"}
+
+#: Every variant name: a policy alone, or a CoHet intrinsic reward on a policy.
+VARIANTS: tuple[str, ...] = (*POLICIES, *INTRINSIC)
+
+#: CoHet settings (``cohet=`` overrides): beta, the weight of r_int (the paper gives no
+#: value; it is what the Tune searches are for; 0.05 is our choice: untrained dynamics models
+#: give r_int of about -0.3 to -1.5 per step, so beta * r_int starts near the size of
+#: navigation's shaped per-step reward); error "l2" (the paper's norm) or "mse" (the
+#: reference code); comm_radius None = the GNN's; the dynamics models' learning rate (1e-3)
+#: and hidden size (128), both from the reference code.
+COHET_DEFAULTS: dict[str, Any] = {
+    "beta": 0.05,
+    "error": "l2",
+    "comm_radius": None,
+    "dynamics_lr": 1e-3,
+    "dynamics_hidden": 128,
 }
 
 #: Communication radius of the GNN (and of CoHet's neighbourhoods) per scenario. Our choice:
@@ -113,12 +136,15 @@ def build_ppo_config(
     comm_radius: float | None = None,
     vmas_device: str | None = None,
     num_gpus_per_learner: float = 0,
+    policy: str | None = None,
+    cohet: dict[str, Any] | None = None,
 ) -> PPOConfig:
     """Builds the complete multi-agent ``PPOConfig`` for ``scenario`` and ``variant``.
 
     Args:
         scenario: A VMAS scenario name (see :data:`rllib_cohet.envs.SCENARIOS`).
-        variant: A key of :data:`VARIANTS`.
+        variant: One of :data:`VARIANTS`: a policy ("hetgppo", "ippo") or a CoHet
+            intrinsic reward ("cohet_team", "cohet_self") on top of ``policy``.
         env_config: Further :class:`~rllib_cohet.envs.VmasConfig` keys (``scenario_kwargs``,
             ``heterogeneity``, ``max_steps``, ``device``, ``seed``).
         env_runner: ``"batched"`` (:class:`~rllib_cohet.envs.VmasEnvRunner`, the fast path)
@@ -132,12 +158,23 @@ def build_ppo_config(
         vmas_device: Torch device VMAS simulates on (``"cpu"``, ``"cuda"``); overrides
             ``env_config["device"]``.
         num_gpus_per_learner: GPUs for the Learner (e.g. 1 on a CUDA machine).
+        policy: The policy under a CoHet variant (default "hetgppo").
+        cohet: Overrides of :data:`COHET_DEFAULTS` (CoHet variants only).
 
     Returns:
         The config; ``.build_algo()`` gives the algorithm.
     """
     if variant not in VARIANTS:
         raise ValueError(f"Unknown variant {variant!r}; valid variants: {sorted(VARIANTS)}.")
+    if variant in POLICIES:
+        if policy not in (None, variant):
+            raise ValueError(f"variant {variant!r} is a policy itself; do not pass policy=.")
+        if cohet is not None:
+            raise ValueError(f"cohet= settings need a CoHet variant {sorted(INTRINSIC)}.")
+        policy = variant
+    policy = policy or "hetgppo"
+    if policy not in POLICIES:
+        raise ValueError(f"Unknown policy {policy!r}; valid policies: {sorted(POLICIES)}.")
     if env_runner not in ENV_RUNNERS:
         raise ValueError(f"Unknown env_runner {env_runner!r}; valid: {sorted(ENV_RUNNERS)}.")
     env_config = {"scenario": scenario, **(env_config or {})}
@@ -146,7 +183,7 @@ def build_ppo_config(
     vmas_config = VmasConfig.from_dict(env_config)
     check_scenario_kwargs(scenario, vmas_config.scenario_kwargs)
     ids = agent_ids(num_agents(scenario, vmas_config.scenario_kwargs))
-    parts = VARIANTS[variant]
+    parts = POLICIES[policy]
     model_config = dict(model_config or {})
     if parts.agent_module is HetGPPOAgentModule:
         unknown = sorted(set(model_config) - set(HETGPPO_DEFAULTS))
@@ -154,12 +191,26 @@ def build_ppo_config(
             raise ValueError(
                 f"Unknown hetgppo model_config keys {unknown}; valid: {sorted(HETGPPO_DEFAULTS)}."
             )
+    radius = DEFAULT_COMM_RADIUS[scenario] if comm_radius is None else comm_radius
+    if not radius > 0:
+        raise ValueError(f"comm_radius must be > 0, got {radius!r}.")
     if parts.communicates:
-        radius = DEFAULT_COMM_RADIUS[scenario] if comm_radius is None else comm_radius
-        if not radius > 0:
-            raise ValueError(f"comm_radius must be > 0, got {radius!r}.")
         model_config.setdefault("comm_radius", float(radius))
+    module_specs = {
+        aid: RLModuleSpec(module_class=parts.agent_module, model_config=model_config)
+        for aid in ids
+    }
     training = {**PPO_DEFAULTS, **(training or {})}
+    learner = parts.learner
+    if variant in INTRINSIC:
+        settings = _cohet_settings(cohet, variant, radius)
+        module_specs[DYNAMICS_MODULE_ID] = RLModuleSpec(
+            module_class=CoHetDynamicsModule,
+            learner_only=True,
+            model_config={"agent_ids": ids, "hidden": settings["dynamics_hidden"]},
+        )
+        training["learner_config_dict"] = {"cohet": settings}
+        learner = COHET_LEARNERS[learner]
     steps_per_runner = training["train_batch_size_per_learner"] / max(1, num_env_runners)
     fragment = max(1, math.ceil(steps_per_runner / num_envs_per_env_runner))
     return (
@@ -174,17 +225,32 @@ def build_ppo_config(
         .multi_agent(policies=set(ids), policy_mapping_fn=_agent_is_module)
         .rl_module(
             rl_module_spec=MultiRLModuleSpec(
-                multi_rl_module_class=parts.multi_module,
-                rl_module_specs={
-                    aid: RLModuleSpec(module_class=parts.agent_module, model_config=model_config)
-                    for aid in ids
-                },
+                multi_rl_module_class=parts.multi_module, rl_module_specs=module_specs
             )
         )
-        .training(**training, learner_class=parts.learner)
+        .training(**training, learner_class=learner)
         .learners(num_learners=0, num_gpus_per_learner=num_gpus_per_learner)
         .debugging(seed=seed)
     )
+
+
+def _cohet_settings(cohet: dict[str, Any] | None, variant: str, radius: float) -> dict[str, Any]:
+    """Validated CoHet settings: :data:`COHET_DEFAULTS` with ``cohet`` overrides."""
+    unknown = sorted(set(cohet or {}) - set(COHET_DEFAULTS))
+    if unknown:
+        raise ValueError(f"Unknown cohet settings {unknown}; valid: {sorted(COHET_DEFAULTS)}.")
+    settings = {**COHET_DEFAULTS, **(cohet or {}), "variant": INTRINSIC[variant]}
+    if not settings["beta"] >= 0:
+        raise ValueError(f"cohet beta must be >= 0, got {settings['beta']!r}.")
+    if settings["error"] not in ("l2", "mse"):
+        raise ValueError(f"cohet error must be 'l2' or 'mse', got {settings['error']!r}.")
+    if settings["comm_radius"] is None:
+        settings["comm_radius"] = float(radius)  # the GNN's radius
+    if not settings["comm_radius"] > 0:
+        raise ValueError(f"cohet comm_radius must be > 0, got {settings['comm_radius']!r}.")
+    if not settings["dynamics_lr"] > 0:
+        raise ValueError(f"cohet dynamics_lr must be > 0, got {settings['dynamics_lr']!r}.")
+    return settings
 
 
 def _agent_is_module(agent_id: str, *args: Any, **kwargs: Any) -> str:

@@ -1,0 +1,86 @@
+"""CoHet on top of a PPO learner: the intrinsic-reward connector and the dynamics models.
+
+:class:`CoHetLearnerMixin` adds to a PPO learner's pipeline the next observations and
+:class:`~rllib_cohet.connectors.CoHetIntrinsicReward` (after ``NumpyToTensor``, i.e. before
+GAE), and gives the learner-only dynamics module its own optimizer and learning rate. It is
+combined with each policy learner below (the paper: CoHet works with any decentralised
+policy optimiser); settings come from ``config.learner_config_dict["cohet"]``:
+
+``beta`` (>= 0), ``variant`` ("team"/"self"), ``error`` ("l2"/"mse"), ``comm_radius``,
+``dynamics_lr`` (default 1e-3).
+"""
+
+from __future__ import annotations
+
+import torch
+from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
+from ray.rllib.connectors.common.add_observations_from_episodes_to_batch import (
+    AddObservationsFromEpisodesToBatch,
+)
+from ray.rllib.connectors.common.numpy_to_tensor import NumpyToTensor
+from ray.rllib.connectors.learner import AddNextObservationsFromEpisodesToTrainBatch
+
+from rllib_cohet.connectors.cohet_intrinsic_reward import CoHetIntrinsicReward
+from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
+from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
+from rllib_cohet.threads import pin_torch_threads
+
+
+class CoHetLearnerMixin:
+    """Mixed in before a ``PPOTorchLearner`` subclass (see the module docstring)."""
+
+    def build(self) -> None:
+        pin_torch_threads()
+        # The dynamics models see one agent's spaces (RLlib fills in only the agents').
+        specs = self._module_spec.rl_module_specs
+        agent_spec = next(s for mid, s in specs.items() if mid != DYNAMICS_MODULE_ID)
+        specs[DYNAMICS_MODULE_ID].observation_space = agent_spec.observation_space
+        specs[DYNAMICS_MODULE_ID].action_space = agent_spec.action_space
+        super().build()
+        cohet = self.config.learner_config_dict["cohet"]
+        agent_ids = [mid for mid in self.module.keys() if mid != DYNAMICS_MODULE_ID]
+        space = self.module[agent_ids[0]].action_space
+        self._learner_connector.insert_after(
+            AddObservationsFromEpisodesToBatch, AddNextObservationsFromEpisodesToTrainBatch()
+        )
+        self._learner_connector.insert_after(
+            NumpyToTensor,
+            CoHetIntrinsicReward(
+                agent_ids=sorted(agent_ids, key=lambda a: int(a.rsplit("_", 1)[-1])),
+                beta=cohet["beta"],
+                variant=cohet["variant"],
+                error=cohet["error"],
+                comm_radius=cohet["comm_radius"],
+                action_low=space.low,
+                action_high=space.high,
+                normalize_actions=self.config.normalize_actions,
+                clip_actions=self.config.clip_actions,
+            ),
+        )
+
+    def configure_optimizers_for_module(self, module_id, config=None) -> None:
+        if module_id != DYNAMICS_MODULE_ID:
+            return super().configure_optimizers_for_module(module_id, config)
+        module = self.module[module_id]
+        lr = self.config.learner_config_dict["cohet"]["dynamics_lr"]
+        self.register_optimizer(
+            module_id=module_id,
+            optimizer_name="dynamics",
+            optimizer=torch.optim.Adam(module.parameters()),
+            params=self.get_parameters(module),
+            lr_or_lr_schedule=lr,
+        )
+
+
+class CoHetPPOLearner(CoHetLearnerMixin, PPOTorchLearner):
+    """CoHet with independent per-agent PPO (IPPO)."""
+
+
+class CoHetHetGPPOLearner(CoHetLearnerMixin, HetGPPOLearner):
+    """CoHet with HetGPPO (aligned minibatches, joint embeddings before GAE)."""
+
+
+#: policy learner -> the same learner with CoHet.
+COHET_LEARNERS = {PPOTorchLearner: CoHetPPOLearner, HetGPPOLearner: CoHetHetGPPOLearner}
+
+__all__ = ["COHET_LEARNERS", "CoHetHetGPPOLearner", "CoHetLearnerMixin", "CoHetPPOLearner"]

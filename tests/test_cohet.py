@@ -1,0 +1,115 @@
+"""CoHet in the learner: the intrinsic reward reaches GAE, dynamics models, metrics, variants."""
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+from ray.rllib.algorithms.algorithm import Algorithm
+from ray.rllib.core.columns import Columns
+from ray.rllib.evaluation.postprocessing import Postprocessing
+
+from rllib_cohet.config import build_ppo_config
+from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
+
+SMALL = {"train_batch_size_per_learner": 600, "minibatch_size": 200, "num_epochs": 2}
+ENV = {"max_steps": 10}
+
+
+def _algo(variant, policy=None, scenario="navigation", **cohet):
+    kwargs = {"policy": policy, "cohet": cohet} if variant.startswith("cohet") else {}
+    return build_ppo_config(
+        scenario, variant, env_config=ENV, num_envs_per_env_runner=30,
+        training=SMALL, seed=0, **kwargs,
+    ).build_algo()
+
+
+def _learner_batch(algo, episodes):
+    learner = algo.learner_group._learner
+    return learner._learner_connector(
+        rl_module=learner.module, batch={}, episodes=copy.deepcopy(episodes),
+        shared_data={}, metrics=None,
+    )
+
+
+def test_intrinsic_reward_reaches_value_targets_and_beta_zero_is_hetgppo(ray_session):
+    plain = _algo("hetgppo")
+    zero = _algo("cohet_team", beta=0.0)
+    strong = _algo("cohet_team", beta=5.0)
+    weights = plain.learner_group._learner.module.get_state()
+    for algo in (zero, strong):  # same policy weights everywhere
+        algo.learner_group._learner.module.set_state(weights)
+    episodes = plain.env_runner.sample(num_timesteps=300, explore=True)
+    ref, b0, b5 = (_learner_batch(a, episodes) for a in (plain, zero, strong))
+    for aid in ("agent_0", "agent_3"):
+        vt = Postprocessing.VALUE_TARGETS
+        assert torch.equal(torch.as_tensor(b0[aid][vt]), torch.as_tensor(ref[aid][vt]))
+        assert torch.equal(b0[aid][Columns.REWARDS], ref[aid][Columns.REWARDS])
+        assert not torch.allclose(torch.as_tensor(b5[aid][vt]), torch.as_tensor(ref[aid][vt]))
+        # beta * r_int <= 0 is added on real steps only, never on PPO's bootstrap step
+        real = ref[aid][Columns.LOSS_MASK].bool()
+        added = b5[aid][Columns.REWARDS] - ref[aid][Columns.REWARDS]
+        assert (added[real] < 0).any() and (added[real] <= 0).all()
+        assert torch.equal(added[~real], torch.zeros_like(added[~real]))
+    # the dynamics models get their own (aligned) train batch
+    assert b5[DYNAMICS_MODULE_ID][Columns.LOSS_MASK].shape == ref["agent_0"][Columns.LOSS_MASK].shape
+    for a in (plain, zero, strong):
+        a.stop()
+
+
+def test_dynamics_loss_falls_and_metrics_are_reported(ray_session):
+    algo = _algo("cohet_team")
+    results = [algo.train() for _ in range(4)]
+    losses = [r["learners"]["agent_1"]["dynamics_loss"] for r in results]
+    assert losses[-1] < 0.8 * losses[0]
+    learner = results[-1]["learners"]["agent_1"]
+    for key in ("intrinsic_reward_mean", "weighted_intrinsic_reward_mean",
+                "extrinsic_reward_mean", "dynamics_loss"):
+        assert np.isfinite(learner[key])
+    assert learner["intrinsic_reward_mean"] < 0
+    assert learner["weighted_intrinsic_reward_mean"] == pytest.approx(
+        0.05 * learner["intrinsic_reward_mean"], rel=1e-5)
+    # the reported episode return stays extrinsic: it matches the summed env rewards
+    runners = results[-1]["env_runners"]
+    assert runners["team_episode_return_mean"] == pytest.approx(runners["episode_return_mean"])
+    assert runners["episode_return_mean"] > -5  # an r_int-polluted return would be << -5
+    algo.stop()
+
+
+def test_dynamics_models_are_checkpointed_and_never_on_env_runners(ray_session, tmp_path):
+    algo = _algo("cohet_self")
+    algo.train()
+    assert DYNAMICS_MODULE_ID not in algo.env_runner.module
+    assert DYNAMICS_MODULE_ID in algo.learner_group._learner.module
+    algo.save_to_path(str(tmp_path))
+    restored = Algorithm.from_checkpoint(str(tmp_path))
+    a = algo.learner_group._learner.module[DYNAMICS_MODULE_ID].state_dict()
+    b = restored.learner_group._learner.module[DYNAMICS_MODULE_ID].state_dict()
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert DYNAMICS_MODULE_ID not in restored.env_runner.module
+    algo.stop()
+    restored.stop()
+
+
+@pytest.mark.parametrize(
+    ("variant", "policy"),
+    [("cohet_team", "hetgppo"), ("cohet_self", "hetgppo"), ("cohet_team", "ippo"),
+     ("cohet_self", "ippo")],
+)
+def test_trains_two_iterations_on_sampling(ray_session, variant, policy):
+    algo = _algo(variant, policy, scenario="sampling")
+    results = [algo.train() for _ in range(2)]
+    algo.stop()
+    assert results[-1]["env_runners"]["num_env_steps_sampled_lifetime"] == 1200
+    for k in range(3):
+        learner = results[-1]["learners"][f"agent_{k}"]
+        assert np.isfinite(learner["policy_loss"]) and np.isfinite(learner["dynamics_loss"])
+
+
+def test_bad_cohet_settings_are_clear_errors():
+    with pytest.raises(ValueError, match="beta must be >= 0"):
+        build_ppo_config("navigation", "cohet_team", cohet={"beta": -1})
+    with pytest.raises(ValueError, match=r"Unknown cohet settings \['bta'\]"):
+        build_ppo_config("navigation", "cohet_team", cohet={"bta": 1})
+    with pytest.raises(ValueError, match="need a CoHet variant"):
+        build_ppo_config("navigation", "hetgppo", cohet={"beta": 1})
