@@ -17,21 +17,28 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m rllib_cohet", description=__doc__)
     parser.add_argument("--scenario", default="navigation", choices=sorted(SCENARIOS))
     parser.add_argument("--variant", default="hetgppo", choices=sorted(VARIANTS))
+    parser.add_argument("--policy", default=None, choices=["hetgppo", "ippo"],
+                        help="policy under a cohet_* variant (default hetgppo)")
+    parser.add_argument("--beta", type=float, default=None, help="CoHet's beta (cohet_* only)")
     parser.add_argument("--iterations", type=int, default=5)
     parser.add_argument("--num-envs", type=int, default=60, help="VMAS sub-envs per EnvRunner")
     parser.add_argument("--num-env-runners", type=int, default=0)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args(argv)
+    if not args.variant.startswith("cohet") and (args.policy or args.beta is not None):
+        parser.error(f"--policy and --beta apply to the cohet_* variants, not {args.variant!r}")
 
     import ray
 
     ray.init(num_cpus=max(2, args.num_env_runners + 1), include_dashboard=False)
+    cohet = {"beta": args.beta} if args.beta is not None else None
     config = build_ppo_config(
         args.scenario,
         args.variant,
         num_env_runners=args.num_env_runners,
         num_envs_per_env_runner=args.num_envs,
         seed=args.seed,
+        **({"policy": args.policy, "cohet": cohet} if args.variant.startswith("cohet") else {}),
     )
     algo = config.build_algo()
     print(f"{args.variant} on {args.scenario}: {args.iterations} iterations")

@@ -74,28 +74,33 @@ class HetGPPOMultiRLModule(MultiRLModule):
             phi=StackedMLP.from_mlps([m.phi for m in modules]),
         )
 
-    def _joint_forward(self, batch: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    def _joint_forward(
+        self, batch: dict[str, dict[str, Any]], *, embeddings: bool
+    ) -> dict[str, dict[str, Any]]:
+        """Action distribution inputs per agent (and h_i as ``EMBEDDINGS`` if asked)."""
         h = self.joint_embeddings(batch)
         pi = StackedMLP.from_mlps([self._rl_modules[aid].pi for aid in self.agent_ids])
         dist_inputs = pi(h)  # Omega_i(h_i)
-        return {
-            aid: {Columns.ACTION_DIST_INPUTS: dist_inputs[:, k], Columns.EMBEDDINGS: h[:, k]}
-            for k, aid in enumerate(self.agent_ids)
-        }
+        out = {aid: {Columns.ACTION_DIST_INPUTS: dist_inputs[:, k]}
+               for k, aid in enumerate(self.agent_ids)}
+        if embeddings:  # the loss's value estimate Gamma_i(h_i) reads them
+            for k, aid in enumerate(self.agent_ids):
+                out[aid][Columns.EMBEDDINGS] = h[:, k]
+        return out
 
     @override(MultiRLModule)
     def _forward_inference(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
         with torch.no_grad():
-            return self._joint_forward(batch)
+            return self._joint_forward(batch, embeddings=False)
 
     @override(MultiRLModule)
     def _forward_exploration(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
         with torch.no_grad():
-            return self._joint_forward(batch)
+            return self._joint_forward(batch, embeddings=False)
 
     @override(MultiRLModule)
     def _forward_train(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
-        out = self._joint_forward(batch)
+        out = self._joint_forward(batch, embeddings=True)
         for mid in batch.keys() - set(self.agent_ids):
             out[mid] = self._rl_modules[mid].forward_train(batch[mid], **kwargs)
         return out
