@@ -185,6 +185,8 @@ def build_ppo_config(
     ids = agent_ids(num_agents(scenario, vmas_config.scenario_kwargs))
     parts = POLICIES[policy]
     model_config = dict(model_config or {})
+    if "comm_radius" in model_config:
+        raise ValueError("Set the communication radius with comm_radius=, not in model_config.")
     if parts.agent_module is HetGPPOAgentModule:
         unknown = sorted(set(model_config) - set(HETGPPO_DEFAULTS))
         if unknown:
@@ -195,7 +197,7 @@ def build_ppo_config(
     if not radius > 0:
         raise ValueError(f"comm_radius must be > 0, got {radius!r}.")
     if parts.communicates:
-        model_config.setdefault("comm_radius", float(radius))
+        model_config["comm_radius"] = float(radius)  # the GNN's; CoHet's default too
     module_specs = {
         aid: RLModuleSpec(module_class=parts.agent_module, model_config=model_config)
         for aid in ids

@@ -3,6 +3,7 @@
 from rllib_cohet.envs.obs_layout import ObsLayout
 from rllib_cohet.envs.scenarios import SCENARIOS
 from rllib_cohet.envs.vmas_batch import DEFAULT_MAX_STEPS, VmasBatch, VmasConfig
+from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
 from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
 
 __all__ = [
@@ -11,5 +12,6 @@ __all__ = [
     "ObsLayout",
     "VmasBatch",
     "VmasConfig",
+    "VmasEnvRunner",
     "VmasMultiAgentEnv",
 ]

@@ -1,0 +1,8 @@
+# MPE simple spread: agents cover distinct landmarks and avoid collisions.
+# CoHet_self: r_int = error of the agent's own dynamics model (Eq. 6 with j = i), on HetGPPO.
+# Everything else is shared: base/defaults.yaml and the defaults in rllib_cohet/config.py.
+simple_spread_self:
+  base: base/defaults.yaml
+  env: mpe/simple_spread
+  cohet:
+    variant: cohet_self

@@ -1,0 +1,157 @@
+"""``rllib train``: one validated experiment through Ray Tune.
+
+Tune gives every run its outputs under ``<storage_path>/<experiment name>/<trial>/``:
+``progress.csv``, ``result.json``, TensorBoard event files and ``checkpoint_*`` folders
+(RLlib checkpoints; ``rllib evaluate`` takes one). One line per training iteration is
+printed by :class:`IterationLine`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ray import tune
+
+from rllib_cohet.experiment import Experiment, ExperimentError
+
+if TYPE_CHECKING:
+    from ray.rllib.algorithms.ppo import PPOConfig
+    from ray.tune import ResultGrid
+
+#: Threads per process for everything Ray starts (DESIGN.md: oversubscription on 2 cores).
+THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+class IterationLine(tune.Callback):
+    """Prints one line per trial result: iteration, env steps, returns, mean r_int."""
+
+    def on_trial_result(self, iteration: int, trials: list, trial: Any, result: dict, **info):
+        runners = result.get("env_runners", {})
+        team = runners.get("team_episode_return_mean", math.nan)
+        agent = runners.get("agent_mean_episode_return_mean", math.nan)
+        returns = (
+            f"team_return {team:9.3f}  agent_return {agent:8.3f}"
+            if team == team
+            else "(no episode ended yet)"
+        )
+        r_int = [
+            m["intrinsic_reward_mean"]
+            for m in result.get("learners", {}).values()
+            if isinstance(m, dict) and "intrinsic_reward_mean" in m
+        ]
+        r_int_text = f"  r_int {sum(r_int) / len(r_int):8.4f}" if r_int else ""
+        steps = int(runners.get("num_env_steps_sampled_lifetime", 0))
+        print(
+            f"[{trial}] iter {result.get('training_iteration', 0):4d}  env_steps {steps:9d}  "
+            f"{returns}{r_int_text}  {result.get('time_this_iter_s', 0.0):6.1f}s",
+            flush=True,
+        )
+
+
+def init_ray(address: str | None, num_cpus: int | None = None) -> bool:
+    """Connects to ``address`` or starts a private local Ray (dashboard on 127.0.0.1 only).
+
+    A local run uses ``address="local"`` so that it never attaches to another user's Ray
+    instance on the same machine; pass ``--ray-address auto`` to join a running cluster.
+
+    Returns:
+        Whether this call initialised Ray (``False``: it already was; leave it running).
+    """
+    import ray
+
+    if ray.is_initialized():
+        return False
+    if address:
+        # A cluster's (or a submitted job's) runtime_env is the cluster's business; our
+        # processes pin torch threads themselves (rllib_cohet.threads).
+        ray.init(address=address)
+    else:
+        ray.init(
+            address="local",
+            num_cpus=num_cpus or os.cpu_count() or 1,
+            include_dashboard=False,
+            dashboard_host="127.0.0.1",
+            runtime_env={"env_vars": THREAD_ENV},
+        )
+    return True
+
+
+def param_space(config: PPOConfig, exp: Experiment, num_samples: int) -> dict[str, Any]:
+    """The PPOConfig as Tune's param space; ``num_samples`` > 1 with a seed -> seeds s .. s+N-1.
+
+    Tune's samples of a fixed config would be identical runs; repeating an experiment is
+    meant to repeat it over seeds (the paper: 4 seeds), so a configured seed becomes a grid.
+    """
+    space = config.to_dict()
+    seed = exp.config.get("seed")
+    if num_samples > 1 and seed is not None:
+        space["seed"] = tune.grid_search([seed + k for k in range(num_samples)])
+    return space
+
+
+def experiment_dir(exp: Experiment, storage_path: str, *, resume: bool = False) -> Path:
+    """``<storage_path>/<exp.name>``, absolute; with ``resume`` it must hold a Tune experiment.
+
+    Needs no Ray, so ``--resume`` of a missing experiment fails before Ray starts.
+    """
+    path = Path(storage_path).expanduser().resolve() / exp.name
+    if resume and not tune.Tuner.can_restore(str(path)):
+        raise ExperimentError(
+            f"--resume: no Tune experiment to resume at {path} (run it without --resume)"
+        )
+    return path
+
+
+def run_experiment(
+    exp: Experiment,
+    config: PPOConfig,
+    *,
+    storage_path: str,
+    num_samples: int = 1,
+    resume: bool = False,
+    verbose: int = 0,
+) -> ResultGrid:
+    """Runs (or resumes) ``exp`` with Tune; Ray must be initialised.
+
+    Args:
+        exp: The validated experiment (name, stop, checkpoint settings).
+        config: Its built ``PPOConfig``.
+        storage_path: Folder that holds ``<exp.name>/``.
+        num_samples: Trials (seed replicates when ``config.seed`` is set).
+        resume: Restore the experiment in ``<storage_path>/<exp.name>`` (unfinished and
+            errored trials continue from their last checkpoint, with the settings the
+            experiment was started with; ``config``, ``num_samples`` and ``exp.stop`` are
+            not applied).
+        verbose: Tune's own console output (0: only :class:`IterationLine`; 1: status
+            tables; 2: also each result).
+    """
+    exp_dir = experiment_dir(exp, storage_path, resume=resume)
+    storage = str(exp_dir.parent)
+    if resume:
+        # The experiment continues exactly as it was started (Tune restores its param space,
+        # stop criteria and checkpoint settings from <exp_dir>/tuner.pkl).
+        tuner = tune.Tuner.restore(str(exp_dir), trainable="PPO", resume_errored=True)
+    else:
+        space = param_space(config, exp, num_samples)
+        seeded = num_samples > 1 and exp.config.get("seed") is not None
+        tuner = tune.Tuner(
+            "PPO",
+            param_space=space,
+            tune_config=tune.TuneConfig(
+                num_samples=1 if seeded else num_samples,
+                trial_name_creator=lambda trial: f"{exp.name}_{trial.trial_id}",
+                trial_dirname_creator=lambda trial: f"{exp.name}_{trial.trial_id}",
+            ),
+            run_config=tune.RunConfig(
+                name=exp.name,
+                storage_path=storage,
+                stop=exp.stop or None,
+                checkpoint_config=tune.CheckpointConfig(**exp.checkpoint),
+                callbacks=[IterationLine()],
+                verbose=verbose,
+            ),
+        )
+    return tuner.fit()

@@ -1,0 +1,224 @@
+"""The ``rllib`` CLI: a real smoke run through Tune, evaluation, and every bad-input case."""
+
+from __future__ import annotations
+
+import csv
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+# Imported here, outside any capsys capture: Ray and RLlib bind their log handlers to
+# sys.stderr on import, and one bound to a test's (later closed) capture stream would print
+# "--- Logging error --- Traceback ..." into every later test's stderr.
+import rllib_cohet.config  # noqa: F401
+import rllib_cohet.train  # noqa: F401
+from rllib_cohet import cli
+
+ROOT = Path(__file__).resolve().parent.parent
+SMOKE = ROOT / "configs" / "smoke.yaml"
+ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "RAY_DEDUP_LOGS": "0"}
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
+    """``python -m rllib_cohet.cli train -f configs/smoke.yaml`` for one iteration."""
+    storage = tmp_path_factory.mktemp("results")
+    proc = subprocess.run(
+        [sys.executable, "-m", "rllib_cohet.cli", "train", "-f", str(SMOKE),
+         "--stop", '{"training_iteration": 1}', "--storage-path", str(storage)],
+        cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=240,
+    )
+    return proc, storage
+
+
+def test_train_writes_tune_outputs_and_a_checkpoint(smoke_run):
+    proc, storage = smoke_run
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    (trial,) = (storage / "smoke").glob("smoke_*")
+    with open(trial / "progress.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [int(r["training_iteration"]) for r in rows] == [1]
+    assert float(rows[0]["num_env_steps_sampled_lifetime"]) == 200
+    assert (trial / "result.json").stat().st_size > 0
+    assert list(trial.glob("events.out.tfevents.*"))
+    assert (trial / "checkpoint_000000" / "rllib_checkpoint.json").is_file()
+    assert re.search(r"\[smoke_\w+\] iter +1 +env_steps +200 ", proc.stdout)
+
+
+def test_evaluate_prints_agent_and_team_returns(smoke_run, ray_session, capsys):
+    _, storage = smoke_run
+    assert cli.main(["evaluate", str(storage / "smoke"), "--episodes", "5"]) == 0
+    out = capsys.readouterr().out
+    assert "5 episodes, deterministic" in out
+    means = dict(re.findall(r"^  (\S+(?: \S+)?) +return +(-?[\d.]+) \+- [\d.]+$", out, re.M))
+    assert set(means) == {"agent_0", "agent_1", "agent_2", "agent_3", "team (sum)",
+                          "agent mean"}
+    agents = sum(float(means[f"agent_{k}"]) for k in range(4))
+    assert float(means["team (sum)"]) == pytest.approx(agents, abs=1e-3)
+
+
+# ---------------------------------------------------------------- bad input: exit 2
+
+
+def _experiment(**changes) -> dict:
+    body = {"env": "navigation", "run": "PPO", "stop": {"training_iteration": 1},
+            "config": {"train_batch_size_per_learner": 200, "minibatch_size": 200,
+                       "num_envs_per_env_runner": 4},
+            "cohet": {"variant": "cohet_team"}}
+    for key, value in changes.items():
+        section, _, sub = key.partition("__")
+        if sub:
+            body.setdefault(section, {})[sub] = value
+        else:
+            body[section] = value
+    return {"exp": body}
+
+
+BAD_FILES = {
+    "unknown top-level key": (_experiment(stpo={"training_iteration": 1}),
+                              "unknown key stpo in the experiment; did you mean stop?"),
+    "unknown config key": (_experiment(config__lamda=0.9),
+                           "unknown key config.lamda in config; did you mean config.lambda"),
+    "unknown plugin key": (_experiment(cohet__bta=0.1),
+                           "unknown key cohet.bta in cohet; did you mean cohet.beta?"),
+    "unknown checkpoint key": (_experiment(checkpoint_config={"num_to_kep": 2}),
+                               "did you mean checkpoint_config.num_to_keep?"),
+    "legacy num_sgd_iter": (_experiment(config__num_sgd_iter=10),
+                            "config.num_sgd_iter is an old-API-stack key that RLlib's new "
+                            "stack ignores; use config.num_epochs"),
+    "legacy sgd_minibatch_size": (_experiment(config__sgd_minibatch_size=10),
+                                  "use config.minibatch_size"),
+    "legacy model": (_experiment(config__model={"fcnet_hiddens": [64]}),
+                     "use cohet.model_config"),
+    "legacy num_workers": (_experiment(config__num_workers=2), "use config.num_env_runners"),
+    "legacy train_batch_size": (_experiment(config__train_batch_size=4000),
+                                "use config.train_batch_size_per_learner"),
+    "derived rollout_fragment_length": (_experiment(config__rollout_fragment_length=50),
+                                        "build_ppo_config derives it"),
+    "legacy tune.run key": (_experiment(checkpoint_freq=5),
+                            "use checkpoint_config.checkpoint_frequency"),
+    "legacy stop metric": (_experiment(stop={"timesteps_total": 1000}),
+                           "use stop.num_env_steps_sampled_lifetime"),
+    "lambda twice": (_experiment(config__lambda=0.9, config__lambda_=0.9),
+                     "config.lambda and config.lambda_ are the same setting"),
+    "wrong type lr": (_experiment(config__lr="fast"),
+                      "config.lr must be a number > 0 or a schedule"),
+    "wrong type num_epochs": (_experiment(config__num_epochs=2.5),
+                              "config.num_epochs must be an integer >= 1, got 2.5"),
+    "wrong type beta": (_experiment(cohet__beta="big"), "cohet.beta must be a number"),
+    "unknown scenario": (_experiment(env="navigaton"),
+                         "Unknown scenario 'navigaton'. Did you mean 'navigation'?"),
+    "unknown variant": (_experiment(cohet={"variant": "cohet_tem"}),
+                        "cohet.variant 'cohet_tem' is not a variant; did you mean 'cohet_team'?"),
+    "beta < 0": (_experiment(cohet__beta=-0.1), "cohet beta must be >= 0, got -0.1"),
+    "comm_radius 0": (_experiment(cohet__comm_radius=0), "comm_radius must be > 0, got 0"),
+    "comm_radius < 0": (_experiment(cohet__comm_radius=-1.0), "comm_radius must be > 0"),
+    "cohet setting on hetgppo": (_experiment(cohet={"variant": "hetgppo", "beta": 0.1}),
+                                 "cohet.beta only applies to the CoHet variants"),
+    "comm_radius on ippo": (_experiment(cohet={"variant": "ippo", "comm_radius": 0.3}),
+                            "cohet.comm_radius has no effect with variant 'ippo'"),
+    "ippo model key": (_experiment(cohet={"variant": "ippo", "model_config": {"fcnet_hidden": 1}}),
+                       "did you mean 'fcnet_hiddens'?"),
+    "scenario kwarg": (_experiment(cohet__scenario_kwargs={"n_agent": 3}),
+                       "Unknown kwarg 'n_agent' for scenario 'navigation'."),
+    "heterogeneity trait": (_experiment(cohet__heterogeneity={"radiuss": 0.1}),
+                            "Unknown trait 'radiuss'. Did you mean 'radius'?"),
+    "batch not a multiple of envs": (_experiment(config__num_envs_per_env_runner=60),
+                                     "make config.train_batch_size_per_learner a multiple "
+                                     "of num_envs_per_env_runner x max(1, num_env_runners) "
+                                     "= 60"),
+    "non-PPO run": (_experiment(run="APPO"), "run: 'APPO' is not supported"),
+    "missing env": ({"exp": {"run": "PPO"}}, "experiment 'exp' has no env: key"),
+    "two experiments": ({"a": {}, "b": {}}, "expected one top-level experiment name"),
+}
+
+
+def _run_bad(argv: list[str], capsys, monkeypatch) -> str:
+    """Runs the CLI in-process, asserts exit 2 before Ray, returns the error line."""
+
+    def ray_must_not_start(*args, **kwargs):
+        raise AssertionError("Ray was started for a bad input")
+
+    monkeypatch.setattr(rllib_cohet.train, "init_ray", ray_must_not_start)
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err and "Traceback" not in "\n".join(err)
+    assert err[-1].startswith("rllib: error: ")
+    return err[-1]
+
+
+@pytest.mark.parametrize("case", list(BAD_FILES))
+def test_bad_experiment_file_exits_2_with_the_fix(case, tmp_path, capsys, monkeypatch):
+    data, expected = BAD_FILES[case]
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    line = _run_bad(["train", "-f", str(path)], capsys, monkeypatch)
+    assert expected in line
+    assert str(path) in line  # the message says which file
+
+
+@pytest.mark.parametrize(
+    "flags, expected",
+    [
+        (["--set", "config.lr"], "expected KEY=VALUE with a dotted key"),
+        (["--set", "=3"], "expected KEY=VALUE"),
+        (["--set", "config..lr=1"], "empty part in the dotted key"),
+        (["--set", "config.lr="], "no value after '='"),
+        (["--set", "run.x=1"], "run is 'PPO', not a mapping"),
+        (["--set", "config.lr=[1, 2"], "invalid YAML"),
+        (["--set", "config.num_sgd_iter=3"], "use config.num_epochs"),
+        (["--set", "cohet.beta=-1"], "cohet beta must be >= 0, got -1"),
+        (["--stop", "{training_iteration: 1}"], "--stop is not valid JSON"),
+        (["--num-samples", "0"], "--num-samples must be >= 1"),
+        (["--resume"], "--resume: no Tune experiment to resume"),
+    ],
+)
+def test_bad_flags_exit_2(flags, expected, tmp_path, capsys, monkeypatch):
+    args = ["train", "-f", str(SMOKE), "--storage-path", str(tmp_path), *flags]
+    assert expected in _run_bad(args, capsys, monkeypatch)
+
+
+def test_bad_files_exit_2(tmp_path, capsys, monkeypatch):
+    assert "cannot read" in _run_bad(["train", "-f", str(tmp_path / "nope.yaml")],
+                                     capsys, monkeypatch)
+    dup = tmp_path / "dup.yaml"
+    dup.write_text("exp:\n  env: navigation\n  env: sampling\n")
+    assert "key 'env' is given twice (line 3)" in _run_bad(["train", "-f", str(dup)],
+                                                          capsys, monkeypatch)
+    ev = _run_bad(["evaluate", str(tmp_path)], capsys, monkeypatch)
+    assert "no RLlib checkpoint" in ev
+
+
+def test_subprocess_error_is_one_line_and_never_imports_ray(tmp_path):
+    """The real process: exit 2, exactly one stderr line, no traceback, Ray not imported."""
+    path = tmp_path / "legacy.yaml"
+    path.write_text(yaml.safe_dump(_experiment(config__num_sgd_iter=10)))
+    code = (
+        "import sys; from rllib_cohet.cli import main; rc = main(sys.argv[1:]); "
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'ray')); sys.exit(rc)"
+    )
+    proc = subprocess.run([sys.executable, "-c", code, "train", "-f", str(path)],
+                          env=ENV, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        f"rllib: error: {path}: config.num_sgd_iter is an old-API-stack key that RLlib's new "
+        f"stack ignores; use config.num_epochs"
+    ]
+    assert proc.stdout.strip() == "[]"
+
+
+def test_num_samples_with_a_seed_become_seed_replicates():
+    from ray import tune
+
+    from rllib_cohet.experiment import build_config, load_experiment
+    from rllib_cohet.train import param_space
+
+    exp = load_experiment(SMOKE)
+    config = build_config(exp)
+    assert param_space(config, exp, 3)["seed"] == tune.grid_search([0, 1, 2])
+    assert param_space(config, exp, 1)["seed"] == 0

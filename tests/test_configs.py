@@ -1,0 +1,158 @@
+"""Every experiment YAML in configs/ loads, validates and builds; the schema matches RLlib."""
+
+from __future__ import annotations
+
+import inspect
+import itertools
+from pathlib import Path
+
+import pytest
+
+from rllib_cohet.experiment import ExperimentError, build_config, load_experiment, schema
+from rllib_cohet.experiment.yaml_io import apply_override, parse_yaml
+
+CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+SCENARIO_OF_FILE = {
+    "flocking": "flocking",
+    "navigation": "navigation",
+    "reverse_transport": "reverse_transport",
+    "sampling": "sampling",
+    "joint_passage": "joint_passage",
+    "simple_spread": "mpe/simple_spread",
+}
+VARIANT_OF_FILE = {"team": "cohet_team", "self": "cohet_self", "hetgppo": "hetgppo", "ippo": "ippo"}
+EXPERIMENT_FILES = sorted(p for p in CONFIGS.glob("*.yaml") if p.stem != "smoke")
+
+
+def test_every_scenario_and_variant_has_a_config():
+    expected = {f"{s}_{v}.yaml" for s, v in itertools.product(SCENARIO_OF_FILE, VARIANT_OF_FILE)}
+    assert {p.name for p in EXPERIMENT_FILES} == expected
+    assert (CONFIGS / "sampling_team.yaml").is_file()
+
+
+@pytest.mark.parametrize("path", EXPERIMENT_FILES, ids=lambda p: p.stem)
+def test_config_builds_what_its_name_says(path: Path):
+    from ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module import (
+        DefaultPPOTorchRLModule,
+    )
+    from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
+
+    from rllib_cohet.config import COHET_DEFAULTS, DEFAULT_COMM_RADIUS, PPO_DEFAULTS
+    from rllib_cohet.rl_modules.hetgppo_agent_module import HetGPPOAgentModule
+
+    scenario_part, variant_part = path.stem.rsplit("_", 1)
+    scenario, variant = SCENARIO_OF_FILE[scenario_part], VARIANT_OF_FILE[variant_part]
+    exp = load_experiment(path)
+    assert (exp.name, exp.scenario, exp.variant) == (path.stem, scenario, variant)
+    assert exp.stop == {"training_iteration": 1000}  # from base/defaults.yaml
+    assert exp.checkpoint == {"checkpoint_frequency": 50, "checkpoint_at_end": True,
+                              "num_to_keep": 3}
+
+    config = build_config(exp)
+    assert config.env_config["scenario"] == scenario
+    assert config.seed == 0
+    assert config.lambda_ == PPO_DEFAULTS["lambda_"] and config.lr == PPO_DEFAULTS["lr"]
+    assert config.train_batch_size_per_learner == PPO_DEFAULTS["train_batch_size_per_learner"]
+    specs = config.rl_module_spec.rl_module_specs
+    cohet = config.learner_config_dict.get("cohet")
+    if variant.startswith("cohet_"):
+        assert cohet["variant"] == variant.removeprefix("cohet_")
+        assert cohet["beta"] == exp.plugin.get("beta", COHET_DEFAULTS["beta"])
+        assert cohet["comm_radius"] == DEFAULT_COMM_RADIUS[scenario]
+        assert "cohet_dynamics" in specs
+    else:
+        assert cohet is None and "cohet_dynamics" not in specs
+    agents = [s for mid, s in specs.items() if mid.startswith("agent_")]
+    if variant == "ippo":
+        assert config.learner_class is PPOTorchLearner
+        assert all(s.module_class is DefaultPPOTorchRLModule for s in agents)  # RLlib's MLP
+    else:
+        assert all(s.module_class is HetGPPOAgentModule for s in agents)
+        assert all(s.model_config["comm_radius"] == DEFAULT_COMM_RADIUS[scenario] for s in agents)
+
+
+def test_smoke_config_trains_one_iteration(ray_session):
+    exp = load_experiment(CONFIGS / "smoke.yaml")
+    assert exp.stop == {"training_iteration": 2}  # the file's stop replaces the base's
+    assert exp.config["seed"] == 0  # ... while config merges with it
+    config = build_config(exp)
+    assert config.train_batch_size_per_learner == 200 and config.num_epochs == 1
+    algo = config.build_algo()
+    try:
+        result = algo.train()
+    finally:
+        algo.stop()
+    assert result["training_iteration"] == 1
+    assert result["env_runners"]["num_env_steps_sampled_lifetime"] == 200
+    assert result["env_runners"]["num_episodes"] == 4  # 4 sub-envs x 50-step episodes
+    assert "intrinsic_reward_mean" in result["learners"]["agent_0"]  # cohet_team
+
+
+# ---------------------------------------------------------------- schema vs RLlib
+
+
+def test_schema_keys_are_real_new_stack_arguments():
+    from ray import tune
+    from ray.rllib.algorithms.ppo import PPOConfig
+
+    from rllib_cohet.config import COHET_DEFAULTS, build_ppo_config
+
+    training = set(inspect.signature(PPOConfig.training).parameters)
+    training |= set(inspect.signature(PPOConfig.__mro__[1].training).parameters)
+    assert set(schema.TRAINING_KEYS) <= training
+    assert set(schema.RUNNER_KEYS) <= set(inspect.signature(build_ppo_config).parameters)
+    assert set(schema.CHECKPOINT_KEYS) <= set(inspect.signature(tune.CheckpointConfig).parameters)
+    assert set(schema.COHET_SETTING_KEYS) <= set(COHET_DEFAULTS)
+    for legacy in (schema.LEGACY_CONFIG_KEYS, schema.MANAGED_CONFIG_KEYS):
+        assert not set(legacy) & set(schema.CONFIG_KEYS)
+
+
+def test_every_plugin_key_reaches_build_ppo_config():
+    from rllib_cohet.experiment import Experiment
+
+    plugin = {k: object() for k in schema.PLUGIN_KEYS}
+    config = {k: object() for k in schema.CONFIG_KEYS}
+    kwargs = Experiment("x", "navigation", config=config, plugin=plugin).build_kwargs()
+    passed = [*kwargs.get("cohet", {}).values(), *kwargs.get("env_config", {}).values(),
+              *kwargs.get("training", {}).values(), *kwargs.values()]
+    for value in [*plugin.values(), *config.values()]:
+        assert any(value is p for p in passed)
+
+
+# ---------------------------------------------------------------- YAML details
+
+
+def test_yaml_reads_exponent_floats_and_refuses_duplicate_keys():
+    assert parse_yaml("lr: 1e-4", "t") == {"lr": 1e-4}
+    assert parse_yaml("x: 5E3\ny: .inf\nz: 3", "t") == {"x": 5000.0, "y": float("inf"), "z": 3}
+    with pytest.raises(ExperimentError, match="key 'lr' is given twice"):
+        parse_yaml("lr: 1\nlr: 2", "t")
+
+
+def test_base_include_merges_and_refuses_cycles(tmp_path: Path):
+    (tmp_path / "b.yaml").write_text(
+        "run: PPO\nstop: {training_iteration: 9, time_total_s: 60}\n"
+        "config: {lr: 1.0e-3, gamma: 0.9}\ncohet: {variant: cohet_self}\n"
+    )
+    (tmp_path / "e.yaml").write_text(
+        "e:\n  base: b.yaml\n  env: sampling\n  stop: {training_iteration: 2}\n"
+        "  config: {gamma: 0.5}\n"
+    )
+    exp = load_experiment(tmp_path / "e.yaml", ["config.lr=2e-4", "cohet.beta=0.2"])
+    assert exp.stop == {"training_iteration": 2}
+    assert exp.config == {"lr": 2e-4, "gamma": 0.5}
+    assert exp.plugin == {"variant": "cohet_self", "beta": 0.2}
+    (tmp_path / "c.yaml").write_text("base: d.yaml\n")
+    (tmp_path / "d.yaml").write_text("base: c.yaml\n")
+    (tmp_path / "f.yaml").write_text("f:\n  base: c.yaml\n  env: sampling\n")
+    with pytest.raises(ExperimentError, match="includes itself"):
+        load_experiment(tmp_path / "f.yaml")
+
+
+def test_set_parses_yaml_values_into_nested_keys():
+    body: dict = {"config": {"lr": 1.0}}
+    apply_override(body, "config.lr=1e-4")
+    apply_override(body, "cohet.model_config.hidden=[64, 64]")
+    apply_override(body, "cohet.policy=null")
+    assert body == {"config": {"lr": 1e-4},
+                    "cohet": {"model_config": {"hidden": [64, 64]}, "policy": None}}
