@@ -85,13 +85,16 @@ VARIANTS: tuple[str, ...] = (*POLICIES, *INTRINSIC)
 #: give r_int of about -0.3 to -1.5 per step, so beta * r_int starts near the size of
 #: navigation's shaped per-step reward); error "l2" (the paper's norm) or "mse" (the
 #: reference code); comm_radius None = the GNN's; the dynamics models' learning rate (1e-3)
-#: and hidden size (128), both from the reference code.
+#: and hidden size (128), both from the reference code; dynamics_epochs, the dynamics models'
+#: passes over each update's data (our choice: 1; None = PPO's num_epochs, which made a
+#: 4-agent iteration about 20% slower; the paper only says "continually trained").
 COHET_DEFAULTS: dict[str, Any] = {
     "beta": 0.05,
     "error": "l2",
     "comm_radius": None,
     "dynamics_lr": 1e-3,
     "dynamics_hidden": 128,
+    "dynamics_epochs": 1,
 }
 
 #: Communication radius of the GNN (and of CoHet's neighbourhoods) per scenario. Our choice:
@@ -250,6 +253,9 @@ def _cohet_settings(cohet: dict[str, Any] | None, variant: str, radius: float) -
         settings["comm_radius"] = float(radius)  # the GNN's radius
     if not settings["comm_radius"] > 0:
         raise ValueError(f"cohet comm_radius must be > 0, got {settings['comm_radius']!r}.")
+    epochs = settings["dynamics_epochs"]
+    if epochs is not None and not (isinstance(epochs, int) and epochs >= 1):
+        raise ValueError(f"cohet dynamics_epochs must be an int >= 1 or None, got {epochs!r}.")
     if not settings["dynamics_lr"] > 0:
         raise ValueError(f"cohet dynamics_lr must be > 0, got {settings['dynamics_lr']!r}.")
     return settings

@@ -113,3 +113,29 @@ def test_bad_cohet_settings_are_clear_errors():
         build_ppo_config("navigation", "cohet_team", cohet={"bta": 1})
     with pytest.raises(ValueError, match="need a CoHet variant"):
         build_ppo_config("navigation", "hetgppo", cohet={"beta": 1})
+
+
+@pytest.mark.parametrize(("dynamics_epochs", "passes"), [(1, 1), (None, 3)])
+def test_dynamics_models_train_for_dynamics_epochs_passes(ray_session, dynamics_epochs, passes):
+    algo = build_ppo_config(
+        "navigation", "cohet_team", env_config=ENV, num_envs_per_env_runner=30,
+        training={**SMALL, "num_epochs": 3}, seed=0, cohet={"dynamics_epochs": dynamics_epochs},
+    ).build_algo()
+    learner = algo.learner_group._learner
+    rows = {"dynamics": 0, "policy": 0}
+    compute_losses = learner.compute_losses
+
+    def counting(*, fwd_out, batch):
+        rows["policy"] += len(batch["agent_0"][Columns.OBS])
+        if DYNAMICS_MODULE_ID in fwd_out:
+            rows["dynamics"] += len(batch[DYNAMICS_MODULE_ID][Columns.LOSS_MASK])
+        return compute_losses(fwd_out=fwd_out, batch=batch)
+
+    learner.compute_losses = counting
+    algo.train()
+    algo.stop()
+    batch_rows = rows["policy"] / 3  # PPO: 3 epochs over the batch (+ bootstrap rows)
+    if passes == 3:  # every minibatch
+        assert rows["dynamics"] == rows["policy"]
+    else:  # one pass: the minibatches until the data has been seen once
+        assert batch_rows <= rows["dynamics"] < batch_rows + SMALL["minibatch_size"]

@@ -184,6 +184,7 @@ PLUGIN_KEYS: dict[str, Spec] = {
     "error": TEXT,
     "dynamics_lr": number(),
     "dynamics_hidden": integer(1),
+    "dynamics_epochs": optional(integer(1)),
     # one communication radius: the GNN's and CoHet's neighbourhoods (DEFAULT_COMM_RADIUS)
     "comm_radius": optional(number()),
     # env_config (VmasConfig)
@@ -200,7 +201,7 @@ PLUGIN_KEYS: dict[str, Spec] = {
 }
 
 #: Plugin keys that ``build_ppo_config`` takes inside ``cohet=``.
-COHET_SETTING_KEYS = ("beta", "error", "dynamics_lr", "dynamics_hidden")
+COHET_SETTING_KEYS = ("beta", "error", "dynamics_lr", "dynamics_hidden", "dynamics_epochs")
 #: Plugin keys that go to ``env_config``.
 ENV_CONFIG_KEYS = ("scenario_kwargs", "heterogeneity", "max_steps")
 

@@ -7,7 +7,8 @@ combined with each policy learner below (the paper: CoHet works with any decentr
 policy optimiser); settings come from ``config.learner_config_dict["cohet"]``:
 
 ``beta`` (>= 0), ``variant`` ("team"/"self"), ``error`` ("l2"/"mse"), ``comm_radius``,
-``dynamics_lr`` (default 1e-3).
+``dynamics_lr`` (default 1e-3), ``dynamics_epochs`` (passes of the dynamics models over each
+update's data; ``None``: as many as PPO's ``num_epochs``).
 """
 
 from __future__ import annotations
@@ -58,6 +59,13 @@ class CoHetLearnerMixin:
             ),
         )
 
+    def _create_iterator_if_necessary(self, **kwargs):
+        iterator = super()._create_iterator_if_necessary(**kwargs)
+        epochs = self.config.learner_config_dict["cohet"]["dynamics_epochs"]
+        if iterator is None or epochs is None or not hasattr(iterator, "_batch"):
+            return iterator
+        return _DynamicsEpochs(iterator, epochs)
+
     def configure_optimizers_for_module(self, module_id, config=None) -> None:
         if module_id != DYNAMICS_MODULE_ID:
             return super().configure_optimizers_for_module(module_id, config)
@@ -70,6 +78,25 @@ class CoHetLearnerMixin:
             params=self.get_parameters(module),
             lr_or_lr_schedule=lr,
         )
+
+
+class _DynamicsEpochs:
+    """Passes ``iterator``'s minibatches through; the dynamics models' rows only for the
+    first ``epochs`` passes over the data (their loss and optimizer step then stop until the
+    next update), PPO's as many as it asks for."""
+
+    def __init__(self, iterator, epochs: int) -> None:
+        self.iterator, self.epochs = iterator, epochs
+        self.rows = len(iterator._batch.policy_batches.get(DYNAMICS_MODULE_ID, ()))
+
+    def __iter__(self):
+        seen = 0
+        for minibatch in self.iterator:
+            if seen >= self.epochs * self.rows:
+                minibatch.policy_batches.pop(DYNAMICS_MODULE_ID, None)
+            else:
+                seen += len(minibatch.policy_batches.get(DYNAMICS_MODULE_ID, ()))
+            yield minibatch
 
 
 class CoHetPPOLearner(CoHetLearnerMixin, PPOTorchLearner):
