@@ -1,17 +1,21 @@
 """Overhead of CoHet (cohet_team, cohet_self) over HetGPPO per training iteration.
 
-    OMP_NUM_THREADS=1 python benchmarks/cohet_overhead.py [--agents 4 16] [--iterations 2]
+    OMP_NUM_THREADS=1 python benchmarks/cohet_overhead.py [--agents 4 16] [--repeats 3]
 
 Navigation with 4 and 16 agents, 60 envs, 6000 env steps per iteration, minibatch 1000,
-10 epochs. Prints the median seconds per iteration (after one warm-up) of each variant and
-the overhead against hetgppo measured in the same run. CoHet_team predicts every agent's
-next observation with every agent's model (Eq. 5 over all pairs), so its connector cost
-grows with n^2; the dynamics models' training grows with n.
+10 epochs. A controlled comparison: the same sampled episodes and the same policy weights
+go through each variant's learner update (CoHet adds nothing to sampling, and the cost of
+HetGPPO's message passing depends on how many agents are within range, so comparing whole
+training runs would mix in behaviour). Per variant it prints the median update seconds,
+the iteration seconds (sampling + update) and the overhead against hetgppo. CoHet_team
+predicts every agent's next observation with every agent's model (Eq. 5 over all pairs), so
+its connector grows with n^2; the dynamics models' training grows with n.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import statistics
 import time
 
@@ -19,40 +23,58 @@ import ray
 
 from rllib_cohet.config import build_ppo_config
 
+TRAINING = {"train_batch_size_per_learner": 6000, "minibatch_size": 1000, "num_epochs": 10}
 
-def seconds_per_iteration(variant: str, n_agents: int, iterations: int) -> float:
-    config = build_ppo_config(
+
+def _algo(variant: str, n_agents: int):
+    return build_ppo_config(
         "navigation", variant, env_config={"scenario_kwargs": {"n_agents": n_agents}},
-        num_envs_per_env_runner=60, seed=0,
-        training={"train_batch_size_per_learner": 6000, "minibatch_size": 1000,
-                  "num_epochs": 10},
-    )
-    algo = config.build_algo()
-    algo.train()  # warm-up
+        num_envs_per_env_runner=60, seed=0, training=TRAINING,
+    ).build_algo()
+
+
+def _update_seconds(algo, episodes, weights, repeats: int) -> float:
     times = []
-    for _ in range(iterations):
+    for _ in range(repeats):
+        algo.learner_group._learner.module.set_state(weights)  # same start every time
+        eps = copy.deepcopy(episodes)
         start = time.perf_counter()
-        algo.train()
+        algo.learner_group.update(
+            episodes=eps, num_epochs=TRAINING["num_epochs"],
+            minibatch_size=TRAINING["minibatch_size"], shuffle_batch_per_epoch=True,
+        )
         times.append(time.perf_counter() - start)
-    algo.stop()
     return statistics.median(times)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--agents", type=int, nargs="+", default=[4, 16])
-    parser.add_argument("--iterations", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    print("navigation, 60 envs, 6000 env steps/iter, minibatch 1000, 10 epochs; s/iteration")
-    print(f"{'agents':>6} {'hetgppo':>8} {'cohet_team':>10} {'cohet_self':>10} "
-          f"{'team overhead':>13} {'self overhead':>13}")
+    print("navigation, 60 envs, 6000 env steps/iter, minibatch 1000, 10 epochs; the same "
+          "episodes and weights through each learner")
+    print(f"{'agents':>6} {'variant':>10} {'sample s':>8} {'update s':>8} {'iter s':>7} "
+          f"{'overhead':>8}")
     for n in args.agents:
-        base = seconds_per_iteration("hetgppo", n, args.iterations)
-        team = seconds_per_iteration("cohet_team", n, args.iterations)
-        self_ = seconds_per_iteration("cohet_self", n, args.iterations)
-        print(f"{n:6d} {base:8.2f} {team:10.2f} {self_:10.2f} "
-              f"{team / base - 1:13.1%} {self_ / base - 1:13.1%}", flush=True)
+        base = _algo("hetgppo", n)
+        base.train()  # warm-up: sampler and learner
+        start = time.perf_counter()
+        episodes = base.env_runner.sample(num_timesteps=TRAINING["train_batch_size_per_learner"])
+        sample_s = time.perf_counter() - start
+        weights = base.learner_group._learner.module.get_state()
+        base_iter = None
+        for variant in ("hetgppo", "cohet_team", "cohet_self"):
+            algo = base if variant == "hetgppo" else _algo(variant, n)
+            update_s = _update_seconds(algo, episodes, weights, args.repeats)
+            iter_s = sample_s + update_s
+            base_iter = base_iter or iter_s
+            print(f"{n:6d} {variant:>10} {sample_s:8.2f} {update_s:8.2f} {iter_s:7.2f} "
+                  f"{iter_s / base_iter - 1:8.1%}", flush=True)
+            if algo is not base:
+                algo.stop()
+        base.stop()
     ray.shutdown()
 
 

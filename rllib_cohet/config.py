@@ -227,7 +227,7 @@ def build_ppo_config(
             num_envs_per_env_runner=num_envs_per_env_runner,
             rollout_fragment_length=fragment,
         )
-        .multi_agent(policies=set(ids), policy_mapping_fn=_agent_is_module)
+        .multi_agent(policies=list(ids), policy_mapping_fn=_agent_is_module)  # ordered: same init
         .rl_module(
             rl_module_spec=MultiRLModuleSpec(
                 multi_rl_module_class=parts.multi_module, rl_module_specs=module_specs

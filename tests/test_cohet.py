@@ -139,3 +139,22 @@ def test_dynamics_models_train_for_dynamics_epochs_passes(ray_session, dynamics_
         assert rows["dynamics"] == rows["policy"]
     else:  # one pass: the minibatches until the data has been seen once
         assert batch_rows <= rows["dynamics"] < batch_rows + SMALL["minibatch_size"]
+
+
+def test_predicting_only_neighbour_pairs_equals_all_pairs_where_it_is_read():
+    from rllib_cohet.rl_modules.dynamics_module import CoHetDynamicsModule
+    import gymnasium as gym
+
+    torch.manual_seed(0)
+    module = CoHetDynamicsModule(
+        observation_space=gym.spaces.Box(-1, 1, (10,)), action_space=gym.spaces.Box(-1, 1, (2,)),
+        model_config={"agent_ids": ["agent_0", "agent_1", "agent_2"]},
+    )
+    x = torch.randn(5, 3, 8)  # D = 10 - 4 = 6, A = 2
+    pairs = torch.rand(5, 3, 3) < 0.5
+    full = module.predict_all(x)
+    sparse = module.predict_pairs(x, pairs)
+    torch.testing.assert_close(sparse[pairs], full[pairs])
+    assert torch.equal(sparse[~pairs], torch.zeros_like(sparse[~pairs]))
+    # predictions[b, j, i] = f_j(o_i, a_i): predictor j's own MLP on target i's input
+    torch.testing.assert_close(full[2, 1, 0], module.f[1](x[2, 0]))

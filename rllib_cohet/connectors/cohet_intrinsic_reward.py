@@ -5,7 +5,8 @@ reward reaches the advantages and value targets (the public reference code adds 
 them, where it never influences training). For every row (sub-env, timestep) it:
 
 1. predicts next observations with the current dynamics models, without gradients
-   (Eq. 5; all pairs for ``"team"``, each agent's own for ``"self"``);
+   (Eq. 5; for ``"team"`` only the pairs in N_i^t ∩ N_i^{t+1} that Eq. 6 reads, for
+   ``"self"`` each agent's own);
 2. computes ``r_int`` with :func:`rllib_cohet.intrinsic.intrinsic_reward` (Eqs. 3-6), using
    the noise-free positions at t and t+1 for the neighbourhoods;
 3. adds ``beta * r_int`` to each agent's ``Columns.REWARDS`` (Algorithm 1: r_total =
@@ -27,7 +28,7 @@ from ray.rllib.utils.annotations import override
 
 from rllib_cohet.envs.actions import actions_for_env
 from rllib_cohet.envs.obs_layout import ObsLayout
-from rllib_cohet.intrinsic import intrinsic_reward
+from rllib_cohet.intrinsic import intrinsic_reward, neighbour_mask
 from rllib_cohet.rl_modules.dynamics_module import DYN_INPUT, DYN_TARGET, DYNAMICS_MODULE_ID
 
 
@@ -82,14 +83,17 @@ class CoHetIntrinsicReward(ConnectorV2):
         x = torch.cat([layout.scenario_obs(obs), a_env], dim=-1)  # o_i^t || a_i^t
         o_next = layout.scenario_obs(next_obs)  # o_i^{t+1}
         dynamics = rl_module[DYNAMICS_MODULE_ID]
+        pos, next_pos = layout.position(obs), layout.position(next_obs)
         with torch.no_grad():
-            if self.variant == "team":
-                predictions = dynamics.predict_all(x)  # Eq. 5, all pairs
+            if self.variant == "team":  # Eq. 5, only for the pairs Eq. 6 reads
+                n_i = neighbour_mask(pos, self.comm_radius) & neighbour_mask(
+                    next_pos, self.comm_radius)  # [b, i, j]: N_i^t ∩ N_i^{t+1}
+                predictions = dynamics.predict_pairs(x, n_i.transpose(1, 2))
             else:  # only the diagonal f_i(o_i, a_i) is read by the "self" variant
                 own = dynamics.predict_own(x)
                 predictions = torch.diag_embed(own.transpose(1, 2)).permute(0, 2, 3, 1)
             r_int = intrinsic_reward(
-                o_next, predictions, layout.position(obs), layout.position(next_obs),
+                o_next, predictions, pos, next_pos,
                 comm_radius=self.comm_radius, variant=self.variant, error=self.error,
             )  # Eqs. 3-6, [B, n]
         r_int = torch.where(real.unsqueeze(-1), r_int, torch.zeros_like(r_int))

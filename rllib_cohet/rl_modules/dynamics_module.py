@@ -72,6 +72,22 @@ class CoHetDynamicsModule(TorchRLModule, SelfSupervisedLossAPI):
         out = self.stacked()(x.unsqueeze(2).expand(b, n, n, d))
         return out.transpose(1, 2)
 
+    def predict_pairs(self, x: torch.Tensor, pairs: torch.Tensor) -> torch.Tensor:
+        """Eq. 5 for the selected (predictor j, target i) pairs only: ``[B, n, n, D]``.
+
+        Args:
+            x: ``[B, n, D + A]`` every agent's o_i^t || a_i^t.
+            pairs: ``[B, n, n]`` bool, ``pairs[b, j, i]``: compute f_j(o_i^t, a_i^t).
+
+        Returns:
+            ``predictions[b, j, i] = f_j(o_i^t, a_i^t)`` where ``pairs`` holds, 0 elsewhere.
+            The cost is one MLP row per selected pair (CoHet_team needs only neighbours).
+        """
+        b, j, i = pairs.nonzero(as_tuple=True)
+        out = x.new_zeros(*pairs.shape, self.obs_dim)
+        out[b, j, i] = self.stacked().forward_indexed(x[b, i], j)
+        return out
+
     @override(TorchRLModule)
     def _forward(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
         return {DYN_PRED: self.predict_own(batch[DYN_INPUT])}
