@@ -30,7 +30,8 @@ class Rollout:
         extra: column -> ``[N, n, T, ...]`` extra model outputs (logp, dist inputs, ...).
         terminated: ``[T, N]`` episode ended by the scenario after step t.
         truncated: ``[T, N]`` episode cut by the time limit after step t.
-        final_obs: ``(t, env) -> [n, S]`` terminal observations where an episode ended.
+        final_obs: ``t -> (sub-envs [k] sorted, terminal observations [k, n, S])`` for the
+            steps after which an episode ended.
     """
 
     obs: np.ndarray
@@ -39,7 +40,12 @@ class Rollout:
     extra: dict[str, np.ndarray]
     terminated: np.ndarray
     truncated: np.ndarray
-    final_obs: dict[tuple[int, int], np.ndarray]
+    final_obs: dict[int, tuple[np.ndarray, np.ndarray]]
+
+    def terminal(self, t: int, e: int) -> np.ndarray:
+        """``[n, S]``: the terminal observation of sub-env ``e`` after step ``t``."""
+        envs, block = self.final_obs[t]
+        return block[np.searchsorted(envs, e)]
 
 
 def _buf(data) -> InfiniteLookbackBuffer:
@@ -84,7 +90,7 @@ def build_episodes(
         start = 0
         for t_end in env_ends.tolist():
             episodes.append(
-                _episode(rollout, e, start, t_end + 1, rollout.final_obs[(t_end, e)],
+                _episode(rollout, e, start, t_end + 1, rollout.terminal(t_end, e),
                          bool(rollout.terminated[t_end, e]), bool(rollout.truncated[t_end, e]),
                          episode_ids[e], int(env_t[e]), agent_ids, observation_space,
                          action_space, now)

@@ -65,6 +65,11 @@ def agent_ids(n_agents: int) -> list[str]:
     return [f"agent_{k}" for k in range(n_agents)]
 
 
+def agent_index(agent_id: str) -> int:
+    """``"agent_12" -> 12``: the agent's position on the agent axis (inverse of agent_ids)."""
+    return int(str(agent_id).rsplit("_", 1)[-1])
+
+
 class VmasBatch:
     """``num_envs`` VMAS sub-envs stepped together, with tensors ``[N, n, ...]``.
 

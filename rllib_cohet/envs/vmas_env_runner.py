@@ -199,7 +199,7 @@ class VmasEnvRunner(MultiAgentEnvRunner):
 
         obs, actions, rewards, terms, truncs = [self._obs], [], [], [], []
         extras: dict[str, list[torch.Tensor]] = defaultdict(list)
-        final_obs: dict[tuple[int, int], np.ndarray] = {}
+        final_obs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         n_done, t = 0, 0
         while (t < num_steps) if num_episodes is None else (n_done < num_episodes):
             a, a_env, extra = self._act(obs[-1], explore, random_actions, t_global + t * N)
@@ -211,8 +211,7 @@ class VmasEnvRunner(MultiAgentEnvRunner):
             if bool(done.any()):
                 idx = done.nonzero().flatten()
                 terminal = next_obs[idx.to(next_obs.device)].cpu().numpy()
-                for j, e in enumerate(idx.tolist()):
-                    final_obs[(t, e)] = terminal[j]
+                final_obs[t] = (idx.numpy(), terminal)  # sub-envs (sorted), [k, n, S]
                 self._record_done(idx)
                 n_done += len(idx)
                 next_obs = self.env.batch.reset_done(done.to(next_obs.device))

@@ -22,6 +22,7 @@ from ray.rllib.connectors.common.numpy_to_tensor import NumpyToTensor
 from ray.rllib.connectors.learner import AddNextObservationsFromEpisodesToTrainBatch
 
 from rllib_cohet.connectors.cohet_intrinsic_reward import CoHetIntrinsicReward
+from rllib_cohet.envs.vmas_batch import agent_index
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
 from rllib_cohet.threads import pin_torch_threads
@@ -47,7 +48,7 @@ class CoHetLearnerMixin:
         self._learner_connector.insert_after(
             NumpyToTensor,
             CoHetIntrinsicReward(
-                agent_ids=sorted(agent_ids, key=lambda a: int(a.rsplit("_", 1)[-1])),
+                agent_ids=sorted(agent_ids, key=agent_index),
                 beta=cohet["beta"],
                 variant=cohet["variant"],
                 error=cohet["error"],

@@ -23,6 +23,7 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModule
 from ray.rllib.utils.annotations import override
 
+from rllib_cohet.envs.vmas_batch import agent_index
 from rllib_cohet.nn import HetGPPOConv, StackedMLP
 from rllib_cohet.rl_modules.hetgppo_agent_module import HetGPPOAgentModule
 
@@ -36,7 +37,7 @@ class HetGPPOMultiRLModule(MultiRLModule):
         # The agents; other modules (e.g. CoHet's learner-only dynamics models) run alone.
         self.agent_ids = sorted(
             (mid for mid, m in self._rl_modules.items() if isinstance(m, HetGPPOAgentModule)),
-            key=_agent_index,
+            key=agent_index,
         )
         if not self.agent_ids:
             raise ValueError("HetGPPOMultiRLModule needs a HetGPPOAgentModule per agent.")
@@ -105,7 +106,3 @@ class HetGPPOMultiRLModule(MultiRLModule):
             out[mid] = self._rl_modules[mid].forward_train(batch[mid], **kwargs)
         return out
 
-
-def _agent_index(agent_id: str) -> int:
-    """``"agent_12" -> 12``: agents keep VMAS's order on the agent axis."""
-    return int(str(agent_id).rsplit("_", 1)[-1])
