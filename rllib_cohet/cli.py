@@ -1,10 +1,12 @@
-"""The ``rllib`` console script (alias ``rllib-cohet``): ``train`` and ``evaluate``.
+"""The ``rllib`` console script (alias ``rllib-cohet``): train, evaluate, render, plot.
 
 Ray 2.61 ships no ``rllib`` command; this one takes the former RLlib CLI's experiment YAML
 (see :mod:`rllib_cohet.experiment`) and flags::
 
     rllib train --file configs/sampling_team.yaml [--stop JSON] [--set config.lr=1e-4 ...]
     rllib evaluate results/sampling_team [--episodes 10]
+    rllib render results/sampling_team --out sampling.gif
+    rllib plot results/sampling_team results/sampling_hetgppo --out plots
 
 Every user error (bad YAML, unknown or legacy key, wrong type or value) ends with one line
 ``rllib: error: ...`` on stderr and exit code 2, before Ray starts. A run whose trials fail
@@ -28,7 +30,8 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog=prog, description="Train and evaluate HetGPPO / CoHet on VMAS with RLlib."
     )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="{train,evaluate}")
+    sub = parser.add_subparsers(dest="command", required=True,
+                                metavar="{train,evaluate,render,plot}")
 
     train = sub.add_parser("train", help="run an experiment YAML through Ray Tune")
     train.add_argument("-f", "--file", "--config-file", dest="file", required=True,
@@ -58,6 +61,26 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     ev.add_argument("checkpoint", help="a checkpoint_* folder, or a trial / experiment "
                     "folder (its newest checkpoint)")
     ev.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
+
+    rend = sub.add_parser("render", help="one deterministic episode of a checkpoint as a GIF")
+    rend.add_argument("checkpoint", help="a checkpoint_* folder, or a folder with checkpoints "
+                      "below it (the newest)")
+    rend.add_argument("--out", default="episode.gif", help="the .gif to write "
+                      "(default episode.gif)")
+    rend.add_argument("--steps", type=int, help="steps to draw (default: the episode length)")
+    rend.add_argument("--fps", type=int, default=20, help="frames per second (default 20)")
+    rend.add_argument("--seed", type=int, default=0, help="seed of the episode (default 0)")
+    rend.add_argument("--size", type=int, default=400, help="GIF width = height in pixels "
+                      "(default 400)")
+
+    plot = sub.add_parser("plot", help="learning-curve PNGs from runs' progress.csv")
+    plot.add_argument("runs", nargs="+", help="trial or experiment folders (searched for "
+                      "progress.csv), e.g. results/sampling_team results/sampling_hetgppo")
+    plot.add_argument("--out", default="plots", help="folder for the PNGs (default ./plots)")
+    plot.add_argument("--mean-over-seeds", action="store_true",
+                      help="one line per variant (mean +- std over its seeds), not per run")
+    plot.add_argument("--x", choices=("env_steps", "iteration"), default="env_steps",
+                      help="x axis (default env_steps)")
     return parser
 
 
@@ -71,7 +94,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     prog = name if name in ("rllib", "rllib-cohet") else "rllib"
     args = _parser(prog).parse_args(argv)
     try:
-        code = _train(args, prog) if args.command == "train" else _evaluate(args)
+        code = COMMANDS[args.command](args, prog)
     except ExperimentError as e:
         print(f"{prog}: error: {e}", file=sys.stderr)
         code = USAGE_ERROR
@@ -126,7 +149,7 @@ def _train(args: argparse.Namespace, prog: str) -> int:
     return 0
 
 
-def _evaluate(args: argparse.Namespace) -> int:
+def _evaluate(args: argparse.Namespace, prog: str) -> int:
     if args.episodes < 1:
         raise ExperimentError(f"--episodes must be >= 1, got {args.episodes}")
     from rllib_cohet.evaluate import evaluate, find_checkpoint
@@ -142,6 +165,56 @@ def _evaluate(args: argparse.Namespace) -> int:
 
             ray.shutdown()
     return 0
+
+
+def _render(args: argparse.Namespace, prog: str) -> int:
+    if args.steps is not None and args.steps < 1:
+        raise ExperimentError(f"--steps must be >= 1, got {args.steps}")
+    if args.fps < 1:
+        raise ExperimentError(f"--fps must be >= 1, got {args.fps}")
+    if not 16 <= args.size <= 2000:
+        raise ExperimentError(f"--size must be in 16..2000 pixels, got {args.size}")
+    from rllib_cohet.evaluate import find_checkpoint
+    from rllib_cohet.render import check_output, render
+    from rllib_cohet.train import init_ray
+
+    check_output(args.out)
+    find_checkpoint(args.checkpoint)  # a bad path is an error before Ray starts
+    started = init_ray(None)
+    try:
+        done = render(args.checkpoint, args.out, max_steps=args.steps, fps=args.fps,
+                      seed=args.seed, size=args.size)
+    finally:
+        if started:
+            import ray
+
+            ray.shutdown()
+    print(f"wrote {done.path}: {done.frames} frames {done.size[0]}x{done.size[1]}, "
+          f"team return {done.team_return:.3f}", flush=True)
+    return 0
+
+
+def _plot(args: argparse.Namespace, prog: str) -> int:
+    from rllib_cohet.plots import plot_learning_curves
+    from rllib_cohet.runs import ENV_STEPS, ITERATION, find_runs
+
+    try:
+        runs = find_runs(args.runs)
+    except FileNotFoundError as e:
+        raise ExperimentError(str(e)) from None
+    x = ENV_STEPS if args.x == "env_steps" else ITERATION
+    written = plot_learning_curves(runs, args.out, x=x, mean_over_seeds=args.mean_over_seeds)
+    print(f"{len(runs)} run(s): " + ", ".join(f"{r.experiment}/{r.label} "
+                                             f"({r.iterations} it)" for r in runs))
+    for path in written:
+        print(f"wrote {path}")
+    if not written:
+        print(f"{prog}: no finite metric to plot yet (no episode ended?)", file=sys.stderr)
+        return 1
+    return 0
+
+
+COMMANDS = {"train": _train, "evaluate": _evaluate, "render": _render, "plot": _plot}
 
 
 if __name__ == "__main__":

@@ -26,9 +26,8 @@ iteration (``train_batch_size``), minibatch 4096 and 40-45 epochs.
 from __future__ import annotations
 
 import math
-from typing import Any
-
 from dataclasses import dataclass
+from typing import Any
 
 from ray.rllib.algorithms.ppo import PPOConfig
 from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
@@ -111,6 +110,16 @@ DEFAULT_COMM_RADIUS: dict[str, float] = {
 
 ENV_RUNNERS = {"batched": VmasEnvRunner, "stock": MultiAgentEnvRunner}
 
+#: RLlib fault-tolerance settings (``PPOConfig.fault_tolerance``) of every run. A crashed
+#: remote EnvRunner is recreated and gets the current weights; RLlib's own restart delay is
+#: 60 s, ours is 5 s (a runner's state is only its module's weights and its env).
+FAULT_TOLERANCE_DEFAULTS: dict[str, Any] = {
+    "restart_failed_env_runners": True,
+    "ignore_env_runner_failures": False,
+    "max_num_env_runner_restarts": 1000,
+    "delay_between_env_runner_restarts_s": 5.0,
+}
+
 PPO_DEFAULTS: dict[str, Any] = {
     "gamma": 0.99,
     "lambda_": 0.9,
@@ -141,6 +150,7 @@ def build_ppo_config(
     num_gpus_per_learner: float = 0,
     policy: str | None = None,
     cohet: dict[str, Any] | None = None,
+    fault_tolerance: dict[str, Any] | None = None,
 ) -> PPOConfig:
     """Builds the complete multi-agent ``PPOConfig`` for ``scenario`` and ``variant``.
 
@@ -163,6 +173,7 @@ def build_ppo_config(
         num_gpus_per_learner: GPUs for the Learner (e.g. 1 on a CUDA machine).
         policy: The policy under a CoHet variant (default "hetgppo").
         cohet: Overrides of :data:`COHET_DEFAULTS` (CoHet variants only).
+        fault_tolerance: Overrides of :data:`FAULT_TOLERANCE_DEFAULTS`.
 
     Returns:
         The config; ``.build_algo()`` gives the algorithm.
@@ -205,6 +216,10 @@ def build_ppo_config(
         aid: RLModuleSpec(module_class=parts.agent_module, model_config=model_config)
         for aid in ids
     }
+    unknown = sorted(set(fault_tolerance or {}) - set(FAULT_TOLERANCE_DEFAULTS))
+    if unknown:
+        raise ValueError(f"Unknown fault_tolerance keys {unknown}; valid: "
+                         f"{sorted(FAULT_TOLERANCE_DEFAULTS)}.")
     training = {**PPO_DEFAULTS, **(training or {})}
     learner = parts.learner
     if variant in INTRINSIC:
@@ -216,6 +231,11 @@ def build_ppo_config(
         )
         training["learner_config_dict"] = {"cohet": settings}
         learner = COHET_LEARNERS[learner]
+    # What the run is, readable from Tune's params.json (rllib_cohet.runs labels plots by it).
+    training["learner_config_dict"] = {
+        **training.get("learner_config_dict", {}),
+        "rllib_cohet": {"variant": variant, "policy": policy},
+    }
     steps_per_runner = training["train_batch_size_per_learner"] / max(1, num_env_runners)
     fragment = max(1, math.ceil(steps_per_runner / num_envs_per_env_runner))
     return (
@@ -235,6 +255,7 @@ def build_ppo_config(
         )
         .training(**training, learner_class=learner)
         .learners(num_learners=0, num_gpus_per_learner=num_gpus_per_learner)
+        .fault_tolerance(**{**FAULT_TOLERANCE_DEFAULTS, **(fault_tolerance or {})})
         .debugging(seed=seed)
     )
 

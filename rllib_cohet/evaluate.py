@@ -84,7 +84,7 @@ def evaluate(checkpoint: str | Path, episodes: int = 10) -> Evaluation:
     asked for; the first ``episodes`` of them are reported.
     """
     path = find_checkpoint(checkpoint)
-    algo = _restore_without_remote_runners(path)
+    algo = restore_for_rollouts(path)
     try:
         runner = algo.env_runner
         done: list = []
@@ -100,12 +100,16 @@ def evaluate(checkpoint: str | Path, episodes: int = 10) -> Evaluation:
         algo.stop()
 
 
-def _restore_without_remote_runners(path: Path) -> Algorithm:
+def restore_for_rollouts(path: Path, num_envs: int | None = None) -> Algorithm:
     """``Algorithm.from_checkpoint`` with the stored config changed to ``num_env_runners=0``.
 
     A run trained with remote EnvRunners has a local EnvRunner without an env; evaluating
     needs none of the remote ones, only a local runner that samples. The stored config is
     read from the checkpoint's constructor arguments (the file ``from_checkpoint`` reads).
+
+    Args:
+        path: The checkpoint folder.
+        num_envs: Sub-envs of the local runner (default: as trained).
     """
     from ray.rllib.algorithms.algorithm import Algorithm
     from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
@@ -113,10 +117,13 @@ def _restore_without_remote_runners(path: Path) -> Algorithm:
     with open(path / Algorithm.CLASS_AND_CTOR_ARGS_FILE_NAME, "rb") as f:
         args, kwargs = pickle.load(f)["ctor_args_and_kwargs"]
     config = kwargs.get("config", args[0] if args else None)
+    runners = {"num_env_runners": 0}
+    if num_envs is not None:
+        runners["num_envs_per_env_runner"] = num_envs
     if isinstance(config, AlgorithmConfig):
-        config = config.copy(copy_frozen=False).env_runners(num_env_runners=0)
+        config = config.copy(copy_frozen=False).env_runners(**runners)
     elif isinstance(config, dict):
-        config = {**config, "num_env_runners": 0}
+        config = {**config, **runners}
     else:
         return Algorithm.from_checkpoint(str(path))
     return Algorithm.from_checkpoint(str(path), config=config)

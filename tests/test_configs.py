@@ -114,7 +114,8 @@ def test_every_plugin_key_reaches_build_ppo_config():
     config = {k: object() for k in schema.CONFIG_KEYS}
     kwargs = Experiment("x", "navigation", config=config, plugin=plugin).build_kwargs()
     passed = [*kwargs.get("cohet", {}).values(), *kwargs.get("env_config", {}).values(),
-              *kwargs.get("training", {}).values(), *kwargs.values()]
+              *kwargs.get("training", {}).values(), *kwargs.get("fault_tolerance", {}).values(),
+              *kwargs.values()]
     for value in [*plugin.values(), *config.values()]:
         assert any(value is p for p in passed)
 

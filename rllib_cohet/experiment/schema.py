@@ -135,7 +135,16 @@ RUNNER_KEYS: dict[str, Spec] = {
     "num_gpus_per_learner": number(0),
 }
 
-CONFIG_KEYS: dict[str, Spec] = {**TRAINING_KEYS, **RUNNER_KEYS}
+#: ``config:`` keys passed to ``PPOConfig.fault_tolerance(...)`` (defaults:
+#: ``FAULT_TOLERANCE_DEFAULTS``: restart crashed EnvRunners after 5 s).
+FAULT_TOLERANCE_KEYS: dict[str, Spec] = {
+    "restart_failed_env_runners": BOOL,
+    "ignore_env_runner_failures": BOOL,
+    "max_num_env_runner_restarts": integer(0),
+    "delay_between_env_runner_restarts_s": number(0),
+}
+
+CONFIG_KEYS: dict[str, Spec] = {**TRAINING_KEYS, **RUNNER_KEYS, **FAULT_TOLERANCE_KEYS}
 
 #: ``lambda`` is RLlib's own dict spelling (``PPOConfig.to_dict()``, the old tuned
 #: examples); ``lambda_`` the ``training()`` argument. Both are accepted, not both at once.
@@ -155,6 +164,11 @@ LEGACY_CONFIG_KEYS: dict[str, str] = {
     "entropy_coeff_schedule": "config.entropy_coeff: [[timestep, value], ...]",
     "vf_share_layers": "cohet.model_config (ippo: vf_share_layers; hetgppo has its own critic)",
     "sgd_stepsize": "config.lr",
+    "recreate_failed_workers": "config.restart_failed_env_runners",
+    "restart_failed_workers": "config.restart_failed_env_runners",
+    "ignore_worker_failures": "config.ignore_env_runner_failures",
+    "max_num_worker_restarts": "config.max_num_env_runner_restarts",
+    "delay_between_worker_restarts_s": "config.delay_between_env_runner_restarts_s",
 }
 
 #: ``config:`` keys that are not old-API but are set elsewhere here -> why and what instead.

@@ -67,6 +67,9 @@ class Experiment:
         if env_config:
             kwargs["env_config"] = env_config
         kwargs.update({k: c[k] for k in schema.RUNNER_KEYS if k in c})
+        fault_tolerance = {k: c[k] for k in schema.FAULT_TOLERANCE_KEYS if k in c}
+        if fault_tolerance:
+            kwargs["fault_tolerance"] = fault_tolerance
         training = {k: c[k] for k in schema.TRAINING_KEYS if k in c}
         if training:
             kwargs["training"] = training

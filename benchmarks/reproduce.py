@@ -1,0 +1,298 @@
+"""The paper's experiments (section 5) at a chosen budget: Tables 1-3 and Figures 3-4.
+
+    OMP_NUM_THREADS=1 python benchmarks/reproduce.py --steps 48000 --table3-steps 24000
+    OMP_NUM_THREADS=1 python benchmarks/reproduce.py --report-only   # tables from what finished
+
+Every run goes through the path users take: ``rllib train -f configs/<scenario>_<variant>.yaml``
+in a subprocess, with ``--num-samples <seeds>`` (seeds 0 .. S-1, one Tune experiment per
+scenario x variant), ``--stop`` at the budget and ``--set`` for the overrides below; Tune
+writes ``<results>/table1/<scenario>_<variant>/<trial>/progress.csv``.
+
+- Resumable: an experiment whose trials all reached the budget is skipped; an unfinished one
+  is continued with ``rllib train --resume`` (from each trial's last checkpoint, every
+  ``--checkpoint-freq`` iterations); one that never got going is started again.
+- Partial results are usable: ``--report-only`` (and the end of every sweep) writes the
+  tables and figures from the trials on disk, listing how many seeds each cell has.
+
+Outputs (``--docs``, default ``docs/reproduce``): ``tables.md`` (Table 1: final extrinsic
+return, team sum and per-agent mean, mean +- std over seeds; Table 2: mean intrinsic reward
+per agent, CoHet_team vs CoHet_self, |difference|; Table 3: CoHet_team on navigation with
+1..16 agents) and PNGs: ``<scenario>_team_return.png`` (all variants, mean +- std over
+seeds) and the Figure-4 pair ``figure4_dynamics_loss.png`` / ``figure4_intrinsic_reward.png``
+(joint passage). A *final* value is the mean over the last three iterations that have one.
+
+Budget: ``--steps`` env steps per run = iterations x ``--batch`` (the paper: 1000 x 60000).
+The full-scale command (GPU machine or cluster) is in docs/results.md; ``--dry-run`` checks
+that every configuration of a sweep builds and runs one iteration.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import math
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from rllib_cohet.runs import (  # noqa: E402
+    AGENT_RETURN,
+    DYNAMICS_LOSS,
+    INTRINSIC_REWARD,
+    ITERATION,
+    TEAM_RETURN,
+    Run,
+    find_runs,
+)
+
+SCENARIOS = ("flocking", "navigation", "reverse_transport", "sampling", "joint_passage",
+             "simple_spread")
+#: variant -> suffix of its configs/<scenario>_<suffix>.yaml (the paper's column order).
+VARIANTS = {"ippo": "ippo", "hetgppo": "hetgppo", "cohet_team": "team", "cohet_self": "self"}
+TABLE3_AGENTS = (1, 2, 3, 4, 8, 16)
+@dataclass
+class Job:
+    """One Tune experiment: a config file, its seeds and where its trials go."""
+
+    name: str
+    config: str
+    storage: Path
+    overrides: list[str]
+    iterations: int
+
+    @property
+    def folder(self) -> Path:
+        return self.storage / Path(self.config).stem
+
+    def state(self, seeds: int) -> str:
+        """``done`` (every seed reached the budget), ``resume`` or ``new``."""
+        if not self.folder.is_dir():
+            return "new"
+        try:
+            runs = find_runs([self.folder])
+        except FileNotFoundError:
+            runs = []
+        if len(runs) >= seeds and all(r.iterations >= self.iterations for r in runs):
+            return "done"
+        return "resume" if (self.folder / "tuner.pkl").is_file() else "new"
+
+
+def plan(args: argparse.Namespace) -> list[Job]:
+    """The sweep's experiments: Table 1 (scenario x variant) and Table 3 (agent counts)."""
+    common = [f"config.lr={args.lr}", f"config.train_batch_size_per_learner={args.batch}",
+              f"config.minibatch_size={args.minibatch}", f"config.num_epochs={args.epochs}",
+              "config.seed=0", *args.set]
+    iters = math.ceil(args.steps / args.batch)
+    jobs = [
+        Job(f"{s}_{suffix}", f"configs/{s}_{suffix}.yaml", args.results / "table1", common, iters)
+        for s in args.scenarios for v, suffix in VARIANTS.items() if v in args.variants
+    ]
+    if args.table3_steps > 0:
+        iters3 = math.ceil(args.table3_steps / args.batch)
+        jobs += [
+            Job(f"navigation_team n={n}", "configs/navigation_team.yaml",
+                args.results / "table3" / f"n{n}", [*common, f"cohet.scenario_kwargs.n_agents={n}"],
+                iters3)
+            for n in args.table3_agents
+        ]
+    return jobs
+
+
+def command(job: Job, args: argparse.Namespace, state: str) -> list[str]:
+    cmd = [sys.executable, "-m", "rllib_cohet.cli", "train", "-f", str(ROOT / job.config),
+           "--storage-path", str(job.storage)]
+    if state == "resume":
+        return [*cmd, "--resume", *_ray_flags(args)]
+    cmd += ["--stop", json.dumps({ITERATION: job.iterations}), "--num-samples", str(args.seeds),
+            "--checkpoint-freq", str(args.checkpoint_freq), *_ray_flags(args)]
+    for o in job.overrides:
+        cmd += ["--set", o]
+    return cmd
+
+
+def _ray_flags(args: argparse.Namespace) -> list[str]:
+    if args.ray_address:
+        return ["--ray-address", args.ray_address]
+    return ["--num-cpus", str(args.cpus_per_job)]
+
+
+def sweep(jobs: list[Job], args: argparse.Namespace) -> None:
+    """Runs the unfinished jobs, ``--jobs`` at a time; logs in ``<results>/logs/``."""
+    logs = args.results / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    todo = []
+    for job in jobs:
+        state = job.state(args.seeds)
+        if state == "done":
+            print(f"  skip {job.name}: all {args.seeds} seeds finished", flush=True)
+            continue
+        if state == "new" and job.folder.exists():
+            shutil.rmtree(job.folder)  # started, but Tune never saved a resumable state
+        todo.append((job, state))
+    start = time.perf_counter()
+    running: list[tuple[Job, subprocess.Popen, float]] = []
+    done = 0
+    while todo or running:
+        while todo and len(running) < args.jobs:
+            job, state = todo.pop(0)
+            log = (logs / f"{job.name.replace(' ', '_').replace('=', '')}.log").open("a")
+            print(f"  start {job.name} ({state}, {job.iterations} iterations x {args.seeds} "
+                  f"seeds)", flush=True)
+            proc = subprocess.Popen(command(job, args, state), cwd=ROOT, stdout=log,
+                                    stderr=subprocess.STDOUT)
+            running.append((job, proc, time.perf_counter()))
+        time.sleep(2)
+        for entry in list(running):
+            job, proc, t0 = entry
+            if proc.poll() is None:
+                continue
+            running.remove(entry)
+            done += 1
+            status = "ok" if proc.returncode == 0 else f"FAILED (exit {proc.returncode})"
+            print(f"  [{done}] {job.name}: {status} in {time.perf_counter() - t0:.0f} s "
+                  f"(sweep {time.perf_counter() - start:.0f} s)", flush=True)
+
+
+def _mean_std(values: list[float]) -> str:
+    values = [v for v in values if v == v]
+    if not values:
+        return "n/a"
+    std = statistics.stdev(values) if len(values) > 1 else 0.0
+    seeds = "" if len(values) >= 3 else f" (n={len(values)})"
+    return f"{statistics.mean(values):.3f} ± {std:.3f}{seeds}"
+
+
+def _git_commit() -> str:
+    def git(*a: str) -> str:
+        return subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True).stdout
+    commit = git("rev-parse", "--short", "HEAD").strip() or "unknown"
+    return commit + ("-dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
+
+
+def _variant_runs(runs: list[Run], scenario: str, variant: str) -> list[Run]:
+    return [r for r in runs if r.scenario.endswith(scenario) and r.variant == variant]
+
+
+def report(args: argparse.Namespace, jobs: list[Job]) -> Path:
+    """Writes tables.md and the PNGs from the trials on disk; returns tables.md's path."""
+    from rllib_cohet.plots import plot_metric
+
+    docs = args.docs
+    docs.mkdir(parents=True, exist_ok=True)
+    t1_dir, t3_dir = args.results / "table1", args.results / "table3"
+    t1 = find_runs([t1_dir]) if t1_dir.is_dir() and any(t1_dir.rglob("progress.csv")) else []
+    t3 = find_runs([t3_dir]) if t3_dir.is_dir() and any(t3_dir.rglob("progress.csv")) else []
+    iters = math.ceil(args.steps / args.batch)
+    caption = (
+        f"Budget: {iters} iterations x {args.batch} env steps = {iters * args.batch:,} env steps "
+        f"per run (the paper: 1000 x 60,000 = 60M); seeds 0..{args.seeds - 1}; lr {args.lr}, "
+        f"minibatch {args.minibatch}, {args.epochs} epochs; commit {_git_commit()}; "
+        f"{datetime.date.today().isoformat()}. Command: `{' '.join(_argv())}`. Final = mean of "
+        f"the last 3 iterations with a value; mean ± std over seeds (n = seeds where fewer than "
+        f"{args.seeds} finished)."
+    )
+    lines = ["# Reproduction tables (written by benchmarks/reproduce.py)", "", caption, "",
+             "## Table 1: final extrinsic episode return", "",
+             "Team = sum over agents (RLlib's episode return); agent = team / number of agents.",
+             "", "| scenario | " + " | ".join(f"{v} team | {v} agent" for v in VARIANTS) + " |",
+             "|---|" + "---|---|" * len(VARIANTS)]
+    for s in args.scenarios:
+        cells = []
+        for v in VARIANTS:
+            rs = [r for r in _variant_runs(t1, s, v) if r.iterations >= iters]
+            cells += [_mean_std([r.final(TEAM_RETURN) for r in rs]),
+                      _mean_std([r.final(AGENT_RETURN) for r in rs])]
+        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    lines += ["", "## Table 2: mean intrinsic reward per agent (final)", "",
+              "| scenario | cohet_team | cohet_self | abs. difference |", "|---|---|---|---|"]
+    for s in args.scenarios:
+        vals = {v: [r.final(INTRINSIC_REWARD) for r in _variant_runs(t1, s, v)
+                    if r.iterations >= iters] for v in ("cohet_team", "cohet_self")}
+        means = {v: statistics.mean(x) for v, x in vals.items() if x}
+        diff = (f"{abs(means['cohet_team'] - means['cohet_self']):.4f}"
+                if len(means) == 2 else "n/a")
+        lines.append(f"| {s} | {_mean_std(vals['cohet_team'])} | {_mean_std(vals['cohet_self'])}"
+                     f" | {diff} |")
+    iters3 = math.ceil(args.table3_steps / args.batch)
+    lines += ["", f"## Table 3: CoHet_team on navigation, 1-16 agents ({iters3} iterations x "
+              f"{args.batch} = {iters3 * args.batch:,} env steps per run)", "",
+              "| agents | team return | agent return | mean r_int |", "|---|---|---|---|"]
+    for n in args.table3_agents:
+        rs = [r for r in t3 if r.n_agents == n and r.iterations >= iters3]
+        lines.append(f"| {n} | {_mean_std([r.final(TEAM_RETURN) for r in rs])} | "
+                     f"{_mean_std([r.final(AGENT_RETURN) for r in rs])} | "
+                     f"{_mean_std([r.final(INTRINSIC_REWARD) for r in rs])} |")
+    figures = []
+    for s in args.scenarios:
+        rs = [r for r in t1 if r.scenario.endswith(s)]
+        path = plot_metric(rs, TEAM_RETURN, docs / f"{s}_team_return.png", mean_over_seeds=True,
+                           title=f"{s}: extrinsic team return (mean ± std over seeds)")
+        figures += [path] if path else []
+    jp = [r for r in t1 if r.scenario == "joint_passage" and r.variant.startswith("cohet")]
+    for metric, stem in ((DYNAMICS_LOSS, "dynamics_loss"), (INTRINSIC_REWARD, "intrinsic_reward")):
+        path = plot_metric(jp, metric, docs / f"figure4_{stem}.png", x=ITERATION,
+                           mean_over_seeds=True, title=f"joint_passage: {stem.replace('_', ' ')}")
+        figures += [path] if path else []
+    lines += ["", "## Figures", ""]
+    lines += [f"![{p.stem}]({p.name})" for p in figures]
+    out = docs / "tables.md"
+    out.write_text("\n".join(lines) + "\n")
+    return out
+
+
+def _argv() -> list[str]:
+    return ["python", "benchmarks/reproduce.py", *sys.argv[1:]]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=48000, help="env steps per run (Table 1)")
+    parser.add_argument("--table3-steps", type=int, default=24000,
+                        help="env steps per Table-3 run (0: skip Table 3)")
+    parser.add_argument("--seeds", type=int, default=3, help="seeds 0 .. N-1 per experiment")
+    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    parser.add_argument("--table3-agents", nargs="+", type=int, default=list(TABLE3_AGENTS))
+    parser.add_argument("--batch", type=int, default=6000, help="env steps per iteration")
+    parser.add_argument("--minibatch", type=int, default=1000)
+    parser.add_argument("--epochs", type=int, default=10)
+    parser.add_argument("--lr", type=float, default=3e-4,
+                        help="default 3e-4: the paper's 5e-5 barely moves in a small budget")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="more rllib train --set overrides, e.g. config.num_env_runners=4")
+    parser.add_argument("--checkpoint-freq", type=int, default=2)
+    parser.add_argument("--jobs", type=int, default=1, help="experiments at a time")
+    parser.add_argument("--cpus-per-job", type=int, default=1)
+    parser.add_argument("--ray-address", help="run every experiment on this Ray cluster")
+    parser.add_argument("--results", type=Path, default=ROOT / "results" / "reproduce")
+    parser.add_argument("--docs", type=Path, default=ROOT / "docs" / "reproduce")
+    parser.add_argument("--report-only", action="store_true", help="only write the tables")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="one iteration of one seed per experiment, in a temp folder")
+    args = parser.parse_args()
+    args.results = args.results.resolve()
+    if args.dry_run:
+        args.results = args.results.parent / (args.results.name + "_dry_run")
+        shutil.rmtree(args.results, ignore_errors=True)
+        args.steps, args.table3_steps, args.seeds = args.batch, 0, 1
+    jobs = plan(args)
+    if not args.report_only:
+        print(f"{len(jobs)} experiments x {args.seeds} seeds -> {args.results}", flush=True)
+        sweep(jobs, args)
+    if args.dry_run:
+        failed = [j.name for j in jobs if j.state(1) != "done"]
+        print("dry run: " + (f"FAILED {failed}" if failed else f"all {len(jobs)} ran 1 iteration"))
+        sys.exit(1 if failed else 0)
+    print(f"wrote {report(args, jobs)}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,131 @@
+"""Learning-curve PNGs from runs on disk (``rllib plot``), as in the paper's Figures 3 and 4.
+
+One figure per metric (extrinsic team return, intrinsic reward, dynamics loss) against env
+steps, one line per run (``variant seed s``), or with ``mean_over_seeds`` one line per
+variant with a band of +- one std over its seeds. Headless: it draws on matplotlib's
+``Figure`` directly (Agg canvas), never on a window.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections import defaultdict
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from rllib_cohet.runs import (
+    DYNAMICS_LOSS,
+    ENV_STEPS,
+    INTRINSIC_REWARD,
+    ITERATION,
+    TEAM_RETURN,
+    Run,
+)
+
+#: metric -> (file stem, y-axis label) of the figures ``rllib plot`` writes by default.
+CURVES: dict[str, tuple[str, str]] = {
+    TEAM_RETURN: ("team_return", "extrinsic episode return (team sum)"),
+    INTRINSIC_REWARD: ("intrinsic_reward", "mean intrinsic reward r_int per agent-step"),
+    DYNAMICS_LOSS: ("dynamics_loss", "dynamics model loss (agent mean)"),
+}
+X_AXES = {ENV_STEPS: "env steps", ITERATION: "training iteration"}
+
+
+def _finite(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    keep = ~(np.isnan(x) | np.isnan(y))
+    return x[keep], y[keep]
+
+
+def plot_metric(
+    runs: Sequence[Run],
+    metric: str,
+    out: str | Path,
+    *,
+    x: str = ENV_STEPS,
+    mean_over_seeds: bool = False,
+    title: str | None = None,
+    ylabel: str | None = None,
+) -> Path | None:
+    """Draws ``metric`` of ``runs`` against ``x`` into the PNG ``out``.
+
+    With ``mean_over_seeds``, runs of one variant are averaged row by row (over the
+    iterations all of them reached; returns NaN in an iteration count as missing) and drawn
+    with a +- std band.
+
+    Returns:
+        ``out``, or ``None`` (nothing written) when no run has a finite value of ``metric``.
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.0), layout="constrained")
+    ax = fig.add_subplot()
+    drawn = 0
+    if mean_over_seeds:
+        groups: dict[str, list[Run]] = defaultdict(list)
+        for run in runs:
+            groups[run.variant].append(run)
+        for variant, members in groups.items():
+            n = min(r.rows for r in members)
+            if n == 0:
+                continue
+            xs = np.nanmean([r.metric(x)[:n] for r in members], axis=0)
+            ys = np.array([r.metric(metric)[:n] for r in members])
+            if np.isnan(ys).all():
+                continue
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                mean, std = np.nanmean(ys, 0), np.nanstd(ys, 0)
+            xv, mv = _finite(xs, mean)
+            _, sv = _finite(xs, std)
+            (line,) = ax.plot(xv, mv, label=f"{variant} ({len(members)} seeds)")
+            ax.fill_between(xv, mv - sv, mv + sv, alpha=0.2, color=line.get_color())
+            drawn += 1
+    else:
+        for run in runs:
+            xv, yv = _finite(run.metric(x), run.metric(metric))
+            if len(yv):
+                ax.plot(xv, yv, label=run.label, marker="." if len(yv) < 20 else None)
+                drawn += 1
+    if not drawn:
+        return None
+    ax.set_xlabel(X_AXES.get(x, x))
+    ax.set_ylabel(ylabel or CURVES.get(metric, (metric, metric))[1])
+    ax.set_title(title or ", ".join(sorted({r.scenario for r in runs})))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    return out
+
+
+def plot_learning_curves(
+    runs: Sequence[Run],
+    out_dir: str | Path,
+    *,
+    metrics: Sequence[str] = tuple(CURVES),
+    x: str = ENV_STEPS,
+    mean_over_seeds: bool = False,
+) -> list[Path]:
+    """One PNG per metric and scenario: ``<out_dir>/<scenario>_<metric stem>.png``.
+
+    Metrics no run logs (the intrinsic reward of HetGPPO-only runs) are skipped.
+
+    Returns:
+        The files written.
+    """
+    by_scenario: dict[str, list[Run]] = defaultdict(list)
+    for run in runs:
+        by_scenario[run.scenario].append(run)
+    written = []
+    for scenario, members in sorted(by_scenario.items()):
+        for metric in metrics:
+            stem = CURVES.get(metric, (metric.replace("/", "_"), metric))[0]
+            name = f"{scenario.replace('/', '_')}_{stem}.png"
+            path = plot_metric(members, metric, Path(out_dir) / name, x=x,
+                               mean_over_seeds=mean_over_seeds, title=scenario)
+            if path is not None:
+                written.append(path)
+    return written

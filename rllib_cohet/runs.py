@@ -1,0 +1,160 @@
+"""Finished or running Tune trials read back from disk: their metrics per training iteration.
+
+A *run* is one Tune trial folder, ``<storage>/<experiment>/<trial>/``, holding
+``progress.csv`` (one row per iteration, flattened metric names such as
+``env_runners/team_episode_return_mean``) and ``params.json`` (the ``PPOConfig`` as a
+dict, from which scenario, variant and seed are read). Nothing here imports Ray, so reading
+and plotting results is fast and works on any machine that has the files.
+
+The metrics this package logs (README "Metrics"):
+
+- ``env_runners/team_episode_return_mean``: extrinsic episode return summed over agents;
+- ``env_runners/agent_mean_episode_return_mean``: the same divided by the number of agents;
+- ``learners/<agent>/intrinsic_reward_mean``: mean r_int per step (CoHet variants);
+- ``learners/<agent>/dynamics_loss``: the dynamics model f_i's loss (CoHet variants).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import warnings
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+TEAM_RETURN = "env_runners/team_episode_return_mean"
+AGENT_RETURN = "env_runners/agent_mean_episode_return_mean"
+ENV_STEPS = "num_env_steps_sampled_lifetime"
+ITERATION = "training_iteration"
+#: Per-agent learner metrics, averaged over agents by :meth:`Run.agent_mean`.
+INTRINSIC_REWARD = "intrinsic_reward_mean"
+DYNAMICS_LOSS = "dynamics_loss"
+
+
+@dataclass
+class Run:
+    """One trial's progress.
+
+    Attributes:
+        path: The trial folder.
+        experiment: Its experiment's name (the parent folder).
+        scenario: ``env_config["scenario"]``.
+        variant: hetgppo | ippo | cohet_team | cohet_self (``learner_config_dict``).
+        seed: ``config.seed`` (``None`` if unset).
+        n_agents: Number of agent policies.
+        columns: ``{metric name: values per iteration}`` (NaN where a row has none).
+    """
+
+    path: Path
+    experiment: str
+    scenario: str
+    variant: str
+    seed: int | None
+    n_agents: int
+    columns: dict[str, np.ndarray] = field(repr=False)
+
+    @property
+    def label(self) -> str:
+        """``variant seed s`` (the legend entry of one line)."""
+        return self.variant if self.seed is None else f"{self.variant} seed {self.seed}"
+
+    @property
+    def iterations(self) -> int:
+        """Completed training iterations."""
+        it = self.columns.get(ITERATION)
+        return 0 if it is None or len(it) == 0 else int(np.nanmax(it))
+
+    def metric(self, name: str) -> np.ndarray:
+        """A column by name; an agent-mean for :data:`INTRINSIC_REWARD` / :data:`DYNAMICS_LOSS`.
+
+        Missing metrics are all NaN (e.g. the intrinsic reward of a HetGPPO run).
+        """
+        if name in (INTRINSIC_REWARD, DYNAMICS_LOSS):
+            return self.agent_mean(name)
+        return self.columns.get(name, np.full(self.rows, math.nan))
+
+    @property
+    def rows(self) -> int:
+        """Rows of progress.csv."""
+        return len(next(iter(self.columns.values()), ()))
+
+    def agent_mean(self, name: str) -> np.ndarray:
+        """``learners/<agent>/<name>`` averaged over the agents that log it (NaN if none)."""
+        cols = [v for k, v in self.columns.items()
+                if k.startswith("learners/") and k.endswith(f"/{name}")
+                and k.count("/") == 2 and "__all_modules__" not in k]
+        if not cols:
+            return np.full(self.rows, math.nan)
+        with warnings.catch_warnings():  # all-NaN rows: NaN, without "Mean of empty slice"
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return np.nanmean(np.vstack(cols), axis=0)
+
+    def final(self, name: str, last: int = 3) -> float:
+        """Mean of the last ``last`` non-NaN values of ``metric(name)`` (NaN if none).
+
+        Returns are NaN in iterations where no episode ended; averaging the last few finite
+        values evens out the iteration-to-iteration noise of a final figure.
+        """
+        values = self.metric(name)
+        values = values[~np.isnan(values)]
+        return float(values[-last:].mean()) if len(values) else math.nan
+
+
+def _float(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
+
+
+def read_run(trial_dir: str | Path) -> Run:
+    """Reads one trial folder (``progress.csv`` + ``params.json``).
+
+    Raises:
+        FileNotFoundError: ``trial_dir`` has no ``progress.csv``.
+    """
+    trial_dir = Path(trial_dir)
+    progress = trial_dir / "progress.csv"
+    if not progress.is_file():
+        raise FileNotFoundError(f"{trial_dir} has no progress.csv (not a Tune trial folder)")
+    with progress.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    names = list(rows[0]) if rows else []
+    columns = {n: np.array([_float(r.get(n) or "") for r in rows]) for n in names}
+    params_file = trial_dir / "params.json"
+    params = json.loads(params_file.read_text()) if params_file.is_file() else {}
+    learner_cfg = params.get("learner_config_dict") or {}
+    run_info = learner_cfg.get("rllib_cohet", {})
+    policies = params.get("policies") or {}
+    return Run(
+        path=trial_dir,
+        experiment=trial_dir.parent.name,
+        scenario=(params.get("env_config") or {}).get("scenario", "?"),
+        variant=run_info.get("variant", "?"),
+        seed=params.get("seed"),
+        n_agents=len(policies),
+        columns=columns,
+    )
+
+
+def find_runs(paths: Iterable[str | Path]) -> list[Run]:
+    """Every trial folder at or below ``paths`` (sorted by scenario, variant, seed, path).
+
+    Raises:
+        FileNotFoundError: A path does not exist, or holds no trial at all.
+    """
+    runs = []
+    for p in map(Path, paths):
+        if not p.exists():
+            raise FileNotFoundError(f"{p} does not exist")
+        found = [p] if (p / "progress.csv").is_file() else sorted(
+            f.parent for f in p.rglob("progress.csv"))
+        found = [f for f in found if "driver_artifacts" not in f.parts]
+        if not found:
+            raise FileNotFoundError(f"no Tune trial (progress.csv) at or below {p}")
+        runs += [read_run(f) for f in found]
+    return sorted(runs, key=lambda r: (r.scenario, r.variant, r.seed or 0, str(r.path)))
