@@ -124,6 +124,23 @@ def _ray_flags(args: argparse.Namespace) -> list[str]:
     return ["--num-cpus", str(args.cpus_per_job)]
 
 
+def build_all(jobs: list[Job]) -> list[str]:
+    """Builds every job's ``PPOConfig`` in-process (validation only); returns the failures."""
+    from rllib_cohet.experiment import ExperimentError, build_config, load_experiment
+
+    failed = []
+    for job in jobs:
+        try:
+            config = build_config(load_experiment(ROOT / job.config, job.overrides))
+            print(f"  built {job.name}: batch {config.train_batch_size_per_learner}, "
+                  f"minibatch {config.minibatch_size}, {config.num_epochs} epochs, "
+                  f"{len(config.policies)} agents", flush=True)
+        except ExperimentError as e:
+            print(f"  FAILED {job.name}: {e}", flush=True)
+            failed.append(job.name)
+    return failed
+
+
 def sweep(jobs: list[Job], args: argparse.Namespace) -> None:
     """Runs the unfinished jobs, ``--jobs`` at a time; logs in ``<results>/logs/``."""
     logs = args.results / "logs"
@@ -277,6 +294,8 @@ def main() -> None:
     parser.add_argument("--report-only", action="store_true", help="only write the tables")
     parser.add_argument("--dry-run", action="store_true",
                         help="one iteration of one seed per experiment, in a temp folder")
+    parser.add_argument("--build-only", action="store_true",
+                        help="only build (validate) every experiment's config, then exit")
     args = parser.parse_args()
     args.results = args.results.resolve()
     if args.dry_run:
@@ -284,6 +303,10 @@ def main() -> None:
         shutil.rmtree(args.results, ignore_errors=True)
         args.steps, args.table3_steps, args.seeds = args.batch, 0, 1
     jobs = plan(args)
+    if args.build_only:
+        failed = build_all(jobs)
+        print(f"built {len(jobs) - len(failed)} of {len(jobs)} configs")
+        sys.exit(1 if failed else 0)
     if not args.report_only:
         print(f"{len(jobs)} experiments x {args.seeds} seeds -> {args.results}", flush=True)
         sweep(jobs, args)

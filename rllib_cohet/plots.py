@@ -38,6 +38,28 @@ def _finite(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return x[keep], y[keep]
 
 
+def seed_band(runs: Sequence[Run], metric: str, x: str = ENV_STEPS
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Row-by-row mean and population std of ``metric`` over ``runs`` (one variant's seeds).
+
+    Rows are iterations; only the rows every run reached count. A run's NaN (no episode
+    ended that iteration) is left out of that row; rows where all are NaN are dropped.
+
+    Returns:
+        ``(x, mean, std)``, each of the kept rows.
+    """
+    n = min((r.rows for r in runs), default=0)
+    if n == 0:
+        return np.array([]), np.array([]), np.array([])
+    xs = np.array([r.metric(x)[:n] for r in runs])
+    ys = np.array([r.metric(metric)[:n] for r in runs])
+    with warnings.catch_warnings():  # all-NaN rows -> NaN, dropped below
+        warnings.simplefilter("ignore", RuntimeWarning)
+        x_mean, mean, std = np.nanmean(xs, 0), np.nanmean(ys, 0), np.nanstd(ys, 0)
+    keep = ~(np.isnan(x_mean) | np.isnan(mean))
+    return x_mean[keep], mean[keep], std[keep]
+
+
 def plot_metric(
     runs: Sequence[Run],
     metric: str,
@@ -67,18 +89,9 @@ def plot_metric(
         for run in runs:
             groups[run.variant].append(run)
         for variant, members in groups.items():
-            n = min(r.rows for r in members)
-            if n == 0:
+            xv, mv, sv = seed_band(members, metric, x)
+            if not len(mv):
                 continue
-            xs = np.nanmean([r.metric(x)[:n] for r in members], axis=0)
-            ys = np.array([r.metric(metric)[:n] for r in members])
-            if np.isnan(ys).all():
-                continue
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                mean, std = np.nanmean(ys, 0), np.nanstd(ys, 0)
-            xv, mv = _finite(xs, mean)
-            _, sv = _finite(xs, std)
             (line,) = ax.plot(xv, mv, label=f"{variant} ({len(members)} seeds)")
             ax.fill_between(xv, mv - sv, mv + sv, alpha=0.2, color=line.get_color())
             drawn += 1

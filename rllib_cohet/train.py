@@ -35,7 +35,7 @@ class IterationLine(tune.Callback):
         returns = (
             f"team_return {team:9.3f}  agent_return {agent:8.3f}"
             if team == team
-            else "(no episode ended yet)"
+            else "(no episode ended this iteration)"
         )
         r_int = [
             m["intrinsic_reward_mean"]

@@ -62,6 +62,46 @@ def test_evaluate_prints_agent_and_team_returns(smoke_run, ray_session, capsys):
     assert float(means["team (sum)"]) == pytest.approx(agents, abs=1e-3)
 
 
+def test_tensorboard_events_hold_the_per_agent_cohet_metrics(smoke_run):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    _, storage = smoke_run
+    (trial,) = (storage / "smoke").glob("smoke_*")
+    events = EventAccumulator(str(trial)).Reload()
+    tags = set(events.Tags()["scalars"])
+    for k in range(4):
+        for name in ("intrinsic_reward_mean", "weighted_intrinsic_reward_mean",
+                     "extrinsic_reward_mean", "dynamics_loss"):
+            assert f"ray/tune/learners/agent_{k}/{name}" in tags
+    (r_int,) = events.Scalars("ray/tune/learners/agent_0/intrinsic_reward_mean")
+    assert r_int.value < 0  # r_int is minus a prediction error
+    assert "ray/tune/env_runners/team_episode_return_mean" in tags
+
+
+def test_render_writes_an_animated_gif(smoke_run, ray_session, tmp_path, capsys):
+    from PIL import Image, ImageChops
+
+    _, storage = smoke_run
+    out = tmp_path / "episode.gif"
+    assert cli.main(["render", str(storage / "smoke"), "--out", str(out), "--size", "96"]) == 0
+    assert f"wrote {out}: 51 frames 96x96" in capsys.readouterr().out  # 50 steps + the reset
+    gif = Image.open(out)
+    assert (gif.n_frames, gif.size) == (51, (96, 96))
+    first = gif.convert("RGB")
+    gif.seek(50)
+    assert ImageChops.difference(first, gif.convert("RGB")).getbbox() is not None  # it moved
+
+
+def test_plot_writes_learning_curves_of_a_run(smoke_run, tmp_path, capsys):
+    _, storage = smoke_run
+    assert cli.main(["plot", str(storage / "smoke"), "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "smoke/cohet_team seed 0 (1 it)" in out
+    assert sorted(p.name for p in tmp_path.glob("*.png")) == [
+        "navigation_dynamics_loss.png", "navigation_intrinsic_reward.png",
+        "navigation_team_return.png"]
+
+
 # ---------------------------------------------------------------- bad input: exit 2
 
 
@@ -96,6 +136,10 @@ BAD_FILES = {
     "legacy model": (_experiment(config__model={"fcnet_hiddens": [64]}),
                      "use cohet.model_config"),
     "legacy num_workers": (_experiment(config__num_workers=2), "use config.num_env_runners"),
+    "legacy recreate_failed_workers": (_experiment(config__recreate_failed_workers=True),
+                                       "use config.restart_failed_env_runners"),
+    "wrong type restart delay": (_experiment(config__delay_between_env_runner_restarts_s="x"),
+                                 "config.delay_between_env_runner_restarts_s must be a number"),
     "legacy train_batch_size": (_experiment(config__train_batch_size=4000),
                                 "use config.train_batch_size_per_learner"),
     "derived rollout_fragment_length": (_experiment(config__rollout_fragment_length=50),
@@ -192,6 +236,13 @@ def test_bad_files_exit_2(tmp_path, capsys, monkeypatch):
                                                           capsys, monkeypatch)
     ev = _run_bad(["evaluate", str(tmp_path)], capsys, monkeypatch)
     assert "no RLlib checkpoint" in ev
+    assert "no RLlib checkpoint" in _run_bad(["render", str(tmp_path)], capsys, monkeypatch)
+    assert "--out must end in .gif, got 'x.mp4'" in _run_bad(
+        ["render", str(tmp_path), "--out", "x.mp4"], capsys, monkeypatch)
+    assert "--size must be in 16..2000" in _run_bad(
+        ["render", str(tmp_path), "--size", "0"], capsys, monkeypatch)
+    assert "no Tune trial (progress.csv)" in _run_bad(["plot", str(tmp_path)], capsys,
+                                                      monkeypatch)
 
 
 def test_subprocess_error_is_one_line_and_never_imports_ray(tmp_path):

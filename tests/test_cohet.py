@@ -52,7 +52,8 @@ def test_intrinsic_reward_reaches_value_targets_and_beta_zero_is_hetgppo(ray_ses
         assert (added[real] < 0).any() and (added[real] <= 0).all()
         assert torch.equal(added[~real], torch.zeros_like(added[~real]))
     # the dynamics models get their own (aligned) train batch
-    assert b5[DYNAMICS_MODULE_ID][Columns.LOSS_MASK].shape == ref["agent_0"][Columns.LOSS_MASK].shape
+    mask = Columns.LOSS_MASK
+    assert b5[DYNAMICS_MODULE_ID][mask].shape == ref["agent_0"][mask].shape
     for a in (plain, zero, strong):
         a.stop()
 
@@ -106,6 +107,22 @@ def test_trains_two_iterations_on_sampling(ray_session, variant, policy):
         assert np.isfinite(learner["policy_loss"]) and np.isfinite(learner["dynamics_loss"])
 
 
+def test_one_agent_team_has_no_neighbours_so_no_intrinsic_reward(ray_session):
+    """The paper's Table 3 starts at 1 agent: CoHet_team gives r_int = 0, CoHet_self does not."""
+    r_int = {}
+    for variant in ("cohet_team", "cohet_self"):
+        algo = build_ppo_config(
+            "navigation", variant, env_config={**ENV, "scenario_kwargs": {"n_agents": 1}},
+            num_envs_per_env_runner=30, training=SMALL, seed=0,
+        ).build_algo()
+        result = algo.train()
+        algo.stop()
+        assert "agent_1" not in result["learners"]
+        r_int[variant] = result["learners"]["agent_0"]["intrinsic_reward_mean"]
+    assert r_int["cohet_team"] == 0.0
+    assert r_int["cohet_self"] < 0.0
+
+
 def test_bad_cohet_settings_are_clear_errors():
     with pytest.raises(ValueError, match="beta must be >= 0"):
         build_ppo_config("navigation", "cohet_team", cohet={"beta": -1})
@@ -142,8 +159,9 @@ def test_dynamics_models_train_for_dynamics_epochs_passes(ray_session, dynamics_
 
 
 def test_predicting_only_neighbour_pairs_equals_all_pairs_where_it_is_read():
-    from rllib_cohet.rl_modules.dynamics_module import CoHetDynamicsModule
     import gymnasium as gym
+
+    from rllib_cohet.rl_modules.dynamics_module import CoHetDynamicsModule
 
     torch.manual_seed(0)
     module = CoHetDynamicsModule(

@@ -120,7 +120,8 @@ def test_metrics_match_the_episodes():
     assert float(metrics["team_episode_return_mean"]) == pytest.approx(team, rel=1e-5)
     assert float(metrics["agent_mean_episode_return_mean"]) == pytest.approx(team / 4, rel=1e-5)
     per_agent = np.mean([e.agent_episodes["agent_2"].get_return() for e in done])
-    assert float(metrics["agent_episode_returns_mean"]["agent_2"]) == pytest.approx(per_agent, rel=1e-5)
+    agent_2 = float(metrics["agent_episode_returns_mean"]["agent_2"])
+    assert agent_2 == pytest.approx(per_agent, rel=1e-5)
     assert float(metrics["episode_len_mean"]) == 5
     assert float(metrics["num_env_steps_sampled"]) == 33
     assert float(metrics["num_episodes"]) == 6
@@ -133,6 +134,7 @@ def test_num_episodes_mode_returns_complete_episodes():
 
 
 def test_custom_connectors_are_refused():
-    config = build_ppo_config(env_config=ENV).env_runners(env_to_module_connector=lambda env, spaces, device: [])
+    config = build_ppo_config(env_config=ENV).env_runners(
+        env_to_module_connector=lambda env, spaces, device: [])
     with pytest.raises(ValueError, match="runs no env-to-module"):
         VmasEnvRunner(config=config)

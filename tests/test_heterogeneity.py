@@ -56,7 +56,7 @@ def test_traits_change_the_dynamics():
     start = [a.state.pos.clone() for a in env.batch.agents]
     for _ in range(5):
         env.step({aid: np.array([1.0, 0.0], np.float32) for aid in env.agents})
-    moved = [float((a.state.pos - s).norm()) for a, s in zip(env.batch.agents, start)]
+    moved = [float((a.state.pos - s).norm()) for a, s in zip(env.batch.agents, start, strict=True)]
     assert moved[0] > 4 * moved[1]
     assert float(env.batch.agents[1].state.vel.norm()) <= 0.05 + 1e-6
 

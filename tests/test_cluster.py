@@ -1,0 +1,143 @@
+"""Cluster runs: the launcher YAMLs pass Ray's validation, and a real head node runs a search.
+
+The second test starts ``ray start --head`` on 127.0.0.1 with its own ports and temp dir,
+submits a tiny beta search with ``ray job submit`` (the README's command), and checks the
+results it wrote. The head is stopped by its own process group and temp dir, never with a
+bare ``ray stop`` (which would stop every Ray on the machine).
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parent.parent
+CLUSTER_YAMLS = sorted((ROOT / "tune_experiments" / "cluster").glob("*.yaml"))
+RAY = str(Path(sys.executable).with_name("ray"))
+
+
+@pytest.mark.parametrize("path", CLUSTER_YAMLS, ids=lambda p: p.name)
+def test_cluster_yaml_passes_ray_up_validation(path: Path):
+    """The checks ``ray up`` runs before it contacts a provider (prepare + schema)."""
+    from ray.autoscaler._private.util import prepare_config, validate_config
+
+    raw = yaml.safe_load(path.read_text())
+    config = prepare_config(copy.deepcopy(raw))
+    validate_config(config)
+    commands = " ".join(config["setup_commands"])
+    assert "pip install -e ~/rllib-cohet" in commands  # the nodes install this project
+    assert config["file_mounts"] == {"~/rllib-cohet": "."}
+    head_start = " ".join(config["head_start_ray_commands"])
+    assert "--dashboard-host=127.0.0.1" in head_start
+
+
+def test_ray_validation_rejects_a_broken_cluster_yaml():
+    from ray.autoscaler._private.util import prepare_config, validate_config
+
+    raw = yaml.safe_load(CLUSTER_YAMLS[0].read_text())
+    raw["max_worker"] = 4  # misspelt max_workers
+    with pytest.raises(Exception, match="max_worker"):
+        validate_config(prepare_config(raw))
+
+
+SECRET = re.compile(r"(aws_secret_access_key|aws_access_key_id|password|token|"
+                    r"BEGIN [A-Z ]*PRIVATE KEY|AKIA[0-9A-Z]{16})", re.I)
+
+
+def test_no_credentials_in_committed_yaml():
+    files = [*CLUSTER_YAMLS, *ROOT.glob("configs/**/*.yaml")]
+    assert len(files) >= 27
+    for path in files:
+        text = path.read_text()
+        assert not SECRET.search(text), f"{path.name}: {SECRET.search(text).group(0)}"
+
+
+def _free_ports(n: int) -> list[int]:
+    socks = [socket.socket() for _ in range(n)]
+    for s in socks:
+        s.bind(("127.0.0.1", 0))
+    ports = [s.getsockname()[1] for s in socks]
+    for s in socks:
+        s.close()
+    return ports
+
+
+@pytest.fixture
+def head_node():
+    """A Ray head on 127.0.0.1, private ports and temp dir; yields the dashboard URL."""
+    temp_dir = tempfile.mkdtemp(prefix="rc_head_", dir="/tmp")  # short: socket paths
+    gcs, dash, client, agent, metrics, node_mgr, obj_mgr, rt_env = _free_ports(8)
+    worker_lo = 20000 + (os.getpid() % 200) * 100
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+           "PATH": f"{Path(sys.executable).parent}:{os.environ.get('PATH', '')}"}
+    env.pop("RAY_ADDRESS", None)
+    head = subprocess.Popen(
+        [RAY, "start", "--head", "--block", "--node-ip-address=127.0.0.1",
+         f"--port={gcs}", "--dashboard-host=127.0.0.1", f"--dashboard-port={dash}",
+         f"--ray-client-server-port={client}", f"--dashboard-agent-listen-port={agent}",
+         f"--metrics-export-port={metrics}", f"--node-manager-port={node_mgr}",
+         f"--object-manager-port={obj_mgr}", f"--runtime-env-agent-port={rt_env}",
+         f"--min-worker-port={worker_lo}", f"--max-worker-port={worker_lo + 99}",
+         "--num-cpus=2", "--include-dashboard=true", f"--temp-dir={temp_dir}",
+         "--disable-usage-stats"],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )
+    url = f"http://127.0.0.1:{dash}"
+    try:
+        deadline = time.time() + 90
+        while time.time() < deadline:
+            assert head.poll() is None, "ray start --head exited"
+            probe = subprocess.run([RAY, "job", "list", "--address", url], env=env,
+                                   capture_output=True, text=True)
+            if probe.returncode == 0:
+                break
+            time.sleep(2)
+        else:
+            pytest.fail("the head's job API did not come up within 90 s")
+        yield url, env
+    finally:
+        os.killpg(head.pid, signal.SIGTERM)
+        try:
+            head.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+        # Anything the head started outside its process group still names its temp dir.
+        subprocess.run(["pkill", "-9", "-f", temp_dir], check=False)
+        shutil.rmtree(temp_dir, ignore_errors=True)
+
+
+def test_ray_job_submit_runs_a_beta_search_on_a_real_head(head_node, tmp_path: Path):
+    url, env = head_node
+    storage = tmp_path / "results"
+    submit = subprocess.run(
+        [RAY, "job", "submit", "--address", url, "--working-dir", str(ROOT),
+         "--runtime-env-json", '{"excludes": [".venv", "results", ".git", "*.egg-info"]}',
+         "--", sys.executable, "tune_experiments/beta_search.py", "--ray-address", "auto",
+         "--config", "configs/smoke.yaml", "--betas", "0", "0.5", "--seeds", "1",
+         "--iterations", "1", "--storage-path", str(storage)],
+        env=env, capture_output=True, text=True, timeout=600,
+    )
+    out = submit.stdout + submit.stderr
+    assert submit.returncode == 0, out[-4000:]
+    assert re.search(r"Job 'raysubmit_\w+' succeeded", out), out[-2000:]
+    folder = storage / "smoke_beta_search"
+    with open(folder / "beta_search.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(float(r["beta"]), int(r["iterations"]), r["status"]) for r in rows] == [
+        (0.0, 1, "ok"), (0.5, 1, "ok")]
+    assert all(float(r["intrinsic_reward"]) < 0 for r in rows)  # r_int = -error
+    assert (folder / "beta_search.png").stat().st_size > 10_000
+    assert len(list(folder.glob("*/progress.csv"))) == 2

@@ -1,0 +1,169 @@
+"""Reading runs back (runs.py), learning-curve figures (plots.py) and the beta-search table.
+
+Trial folders are written here in Tune's format (progress.csv + params.json) with values
+chosen so that every figure can be checked by hand.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rllib_cohet.beta_search import BetaResult, check_betas, param_space, summary, write_csv
+from rllib_cohet.experiment import ExperimentError
+from rllib_cohet.plots import plot_learning_curves, plot_metric, seed_band
+from rllib_cohet.runs import (
+    AGENT_RETURN,
+    DYNAMICS_LOSS,
+    ENV_STEPS,
+    INTRINSIC_REWARD,
+    TEAM_RETURN,
+    find_runs,
+    read_run,
+)
+
+NAN = math.nan
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def write_trial(folder: Path, variant: str, seed: int, team: list[float],
+                r_int: tuple[list[float], list[float]] | None = None,
+                scenario: str = "sampling") -> Path:
+    """A Tune trial folder: 2 agents, one row per iteration, 6000 env steps each."""
+    folder.mkdir(parents=True)
+    names = ["training_iteration", ENV_STEPS, TEAM_RETURN, AGENT_RETURN]
+    if r_int:
+        names += [f"learners/agent_{k}/{INTRINSIC_REWARD}" for k in (0, 1)]
+        names += [f"learners/agent_0/{DYNAMICS_LOSS}", "learners/__all_modules__/x"]
+    with (folder / "progress.csv").open("w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(names)
+        for i, t in enumerate(team):
+            row = [i + 1, 6000 * (i + 1), "" if t != t else t, "" if t != t else t / 2]
+            if r_int:
+                row += [r_int[0][i], r_int[1][i], 1.0 / (i + 1), 99.0]
+            w.writerow(row)
+    params = {
+        "seed": seed,
+        "env_config": {"scenario": scenario},
+        "policies": {"agent_0": [None] * 4, "agent_1": [None] * 4},
+        "learner_config_dict": {"rllib_cohet": {"variant": variant, "policy": "hetgppo"}},
+    }
+    (folder / "params.json").write_text(json.dumps(params))
+    return folder
+
+
+def test_read_run_labels_and_final_values(tmp_path: Path):
+    trial = write_trial(tmp_path / "exp" / "t0", "cohet_team", 3,
+                        [NAN, 1.0, NAN, 2.0, 4.0, NAN, 9.0],
+                        ([-1.0, -0.5, NAN, -0.2, -0.2, -0.1, -0.1],
+                         [-3.0, -0.5, NAN, NAN, -0.4, -0.1, -0.3]))
+    run = read_run(trial)
+    assert (run.experiment, run.scenario, run.variant, run.seed, run.n_agents) == (
+        "exp", "sampling", "cohet_team", 3, 2)
+    assert run.iterations == 7 and run.label == "cohet_team seed 3"
+    # Final = mean of the last three finite values: (2 + 4 + 9) / 3; agent = team / 2.
+    assert run.final(TEAM_RETURN) == pytest.approx(5.0)
+    assert run.final(AGENT_RETURN) == pytest.approx(2.5)
+    assert run.final(TEAM_RETURN, last=1) == 9.0
+    # Agent mean of r_int per row, ignoring an agent's NaN; all-NaN rows stay NaN.
+    r_int = run.metric(INTRINSIC_REWARD)
+    np.testing.assert_allclose(r_int, [-2.0, -0.5, NAN, -0.2, -0.3, -0.1, -0.2])
+    assert run.final(INTRINSIC_REWARD) == pytest.approx((-0.3 - 0.1 - 0.2) / 3)
+    # __all_modules__ and other metrics are not agent columns.
+    np.testing.assert_allclose(run.metric(DYNAMICS_LOSS), 1.0 / np.arange(1, 8))
+
+
+def test_missing_metric_is_nan_and_missing_folders_are_errors(tmp_path: Path):
+    run = read_run(write_trial(tmp_path / "e" / "t", "hetgppo", 0, [1.0, 2.0]))
+    assert np.isnan(run.metric(INTRINSIC_REWARD)).all()
+    assert math.isnan(run.final(INTRINSIC_REWARD))
+    with pytest.raises(FileNotFoundError, match="no progress.csv"):
+        read_run(tmp_path / "e")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(FileNotFoundError, match="no Tune trial"):
+        find_runs([tmp_path / "empty"])
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        find_runs([tmp_path / "nope"])
+
+
+def test_find_runs_walks_experiments_sorted(tmp_path: Path):
+    write_trial(tmp_path / "b" / "t1", "hetgppo", 1, [1.0])
+    write_trial(tmp_path / "a" / "t0", "cohet_self", 0, [1.0])
+    write_trial(tmp_path / "b" / "t0", "hetgppo", 0, [1.0])
+    runs = find_runs([tmp_path])
+    assert [(r.variant, r.seed) for r in runs] == [
+        ("cohet_self", 0), ("hetgppo", 0), ("hetgppo", 1)]
+    assert len(find_runs([tmp_path / "b" / "t1"])) == 1
+
+
+def test_seed_band_is_the_rowwise_mean_and_std(tmp_path: Path):
+    a = read_run(write_trial(tmp_path / "e" / "s0", "hetgppo", 0, [NAN, 1.0, 3.0, 5.0]))
+    b = read_run(write_trial(tmp_path / "e" / "s1", "hetgppo", 1, [NAN, 3.0, NAN]))
+    x, mean, std = seed_band([a, b], TEAM_RETURN)
+    # Rows both runs reached: 3. Row 1 all-NaN: dropped; row 3 only a's 3.0.
+    np.testing.assert_allclose(x, [12000, 18000])
+    np.testing.assert_allclose(mean, [2.0, 3.0])
+    np.testing.assert_allclose(std, [1.0, 0.0])
+    assert [len(v) for v in seed_band([], TEAM_RETURN)] == [0, 0, 0]
+
+
+def test_plots_write_one_png_per_metric_with_data(tmp_path: Path):
+    write_trial(tmp_path / "r" / "h0", "hetgppo", 0, [NAN, 1.0, 2.0])
+    write_trial(tmp_path / "r" / "h1", "hetgppo", 1, [NAN, 2.0, 2.5])
+    runs = find_runs([tmp_path / "r"])
+    out = plot_learning_curves(runs, tmp_path / "png", mean_over_seeds=True)
+    assert [p.name for p in out] == ["sampling_team_return.png"]  # HetGPPO logs no r_int
+    assert out[0].stat().st_size > 5_000
+    assert plot_metric(runs, INTRINSIC_REWARD, tmp_path / "none.png") is None
+    assert not (tmp_path / "none.png").exists()
+    write_trial(tmp_path / "r" / "c0", "cohet_team", 0, [NAN, 1.0, 2.0],
+                ([-1.0, -0.5, -0.4], [-1.0, -0.5, -0.4]))
+    out = plot_learning_curves(find_runs([tmp_path / "r"]), tmp_path / "png2")
+    assert sorted(p.name for p in out) == ["sampling_dynamics_loss.png",
+                                           "sampling_intrinsic_reward.png",
+                                           "sampling_team_return.png"]
+
+
+# ---------------------------------------------------------------- beta search
+
+
+def test_check_betas_names_the_bad_value():
+    assert check_betas([0, 0.05]) == [0.0, 0.05]
+    for bad, match in (([], "at least one"), ([0.1, -0.5], "-0.5"),
+                       ([math.inf], "inf"), ([0.1, 0.1], "repeated")):
+        with pytest.raises(ExperimentError, match=match):
+            check_betas(bad)
+
+
+def test_summary_and_csv(tmp_path: Path):
+    rows = [BetaResult(0.0, 0, 5, 1.0, 0.5, NAN, "ok"),
+            BetaResult(0.0, 1, 5, 3.0, 1.5, NAN, "ok"),
+            BetaResult(0.1, 0, 5, NAN, NAN, -0.2, "ok"),
+            BetaResult(0.1, 1, 2, 6.0, 3.0, -0.3, "ok")]
+    assert summary(rows) == [(0.0, 2.0, pytest.approx(math.sqrt(2)), 2), (0.1, 6.0, 0.0, 1)]
+    path = write_csv(rows, tmp_path / "t.csv")
+    with path.open() as f:
+        back = list(csv.DictReader(f))
+    assert list(back[0]) == ["beta", "seed", "iterations", "team_return", "agent_return",
+                             "intrinsic_reward", "status"]
+    assert [float(r["team_return"]) for r in back][:2] == [1.0, 3.0]
+
+
+def test_param_space_grids_beta_and_seeds():
+    from rllib_cohet.experiment import build_config, load_experiment
+
+    exp = load_experiment(ROOT / "configs" / "smoke.yaml", ["config.seed=7"])
+    space = param_space(build_config(exp), exp, [0.0, 0.2], seeds=3)
+    assert space["learner_config_dict"]["cohet"]["beta"] == {"grid_search": [0.0, 0.2]}
+    assert space["learner_config_dict"]["cohet"]["variant"] == "team"
+    assert space["seed"] == {"grid_search": [7, 8, 9]}
+    assert param_space(build_config(exp), exp, [0.1], seeds=1)["seed"] == 7
+    het = load_experiment(ROOT / "configs" / "sampling_hetgppo.yaml")
+    with pytest.raises(ExperimentError, match="no beta to search"):
+        param_space(build_config(het), het, [0.1], seeds=1)
