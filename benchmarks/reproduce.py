@@ -58,6 +58,18 @@ SCENARIOS = ("flocking", "navigation", "reverse_transport", "sampling", "joint_p
 #: variant -> suffix of its configs/<scenario>_<suffix>.yaml (the paper's column order).
 VARIANTS = {"ippo": "ippo", "hetgppo": "hetgppo", "cohet_team": "team", "cohet_self": "self"}
 TABLE3_AGENTS = (1, 2, 3, 4, 8, 16)
+#: The paper's Table 1 (mean episodic reward after 2e5 env steps), for the ordering checks.
+PAPER_TABLE1 = {
+    "flocking": {"ippo": -0.73, "hetgppo": -0.49, "cohet_team": 0.41, "cohet_self": 0.28},
+    "navigation": {"ippo": 2.93, "hetgppo": 0.75, "cohet_team": 1.97, "cohet_self": 1.80},
+    "reverse_transport": {"ippo": 7.92, "hetgppo": 0.96, "cohet_team": 5.27,
+                          "cohet_self": 5.13},
+    "sampling": {"ippo": 26.13, "hetgppo": 17.81, "cohet_team": 34.86, "cohet_self": 31.75},
+    "simple_spread": {"ippo": -528.98, "hetgppo": -701.15, "cohet_team": -477.73,
+                      "cohet_self": -390.18},
+    "joint_passage": {"ippo": -112.47, "hetgppo": -55.10, "cohet_team": -2.73,
+                      "cohet_self": -9.11},
+}
 @dataclass
 class Job:
     """One Tune experiment: a config file, its seeds and where its trials go."""
@@ -178,12 +190,13 @@ def sweep(jobs: list[Job], args: argparse.Namespace) -> None:
                   f"(sweep {time.perf_counter() - start:.0f} s)", flush=True)
 
 
-def _mean_std(values: list[float]) -> str:
+def _mean_std(values: list[float], expected: int) -> str:
+    """``mean ± std`` (sample std) of the finite values; ``(n=k)`` when fewer than expected."""
     values = [v for v in values if v == v]
     if not values:
         return "n/a"
     std = statistics.stdev(values) if len(values) > 1 else 0.0
-    seeds = "" if len(values) >= 3 else f" (n={len(values)})"
+    seeds = "" if len(values) >= expected else f" (n={len(values)})"
     return f"{statistics.mean(values):.3f} ± {std:.3f}{seeds}"
 
 
@@ -225,9 +238,30 @@ def report(args: argparse.Namespace, jobs: list[Job]) -> Path:
         cells = []
         for v in VARIANTS:
             rs = [r for r in _variant_runs(t1, s, v) if r.iterations >= iters]
-            cells += [_mean_std([r.final(TEAM_RETURN) for r in rs]),
-                      _mean_std([r.final(AGENT_RETURN) for r in rs])]
+            cells += [_mean_std([r.final(TEAM_RETURN) for r in rs], args.seeds),
+                      _mean_std([r.final(AGENT_RETURN) for r in rs], args.seeds)]
         lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    lines += ["", "### Ordering against the paper's Table 1", "",
+              "By mean agent return over seeds (`>`: above). The paper's claims: both CoHet "
+              "variants above HetGPPO in all six scenarios; IPPO ahead on navigation and "
+              "reverse transport.", "",
+              "| scenario | ours, best to worst | paper, best to worst | team > hetgppo | "
+              "self > hetgppo | best of ours |", "|---|---|---|---|---|---|"]
+    for s in args.scenarios:
+        ours = {v: [x for r in _variant_runs(t1, s, v) if r.iterations >= iters
+                    for x in [r.final(AGENT_RETURN)] if x == x] for v in VARIANTS}
+        means = {v: statistics.mean(x) for v, x in ours.items() if x}
+        if len(means) < len(VARIANTS):
+            lines.append(f"| {s} | (incomplete) | | | | |")
+            continue
+        rank = " > ".join(sorted(means, key=means.get, reverse=True))
+        paper = PAPER_TABLE1[s]
+        paper_rank = " > ".join(sorted(paper, key=paper.get, reverse=True))
+        yes = {True: "yes", False: "no"}
+        lines.append(f"| {s} | {rank} | {paper_rank} | "
+                     f"{yes[means['cohet_team'] > means['hetgppo']]} | "
+                     f"{yes[means['cohet_self'] > means['hetgppo']]} | "
+                     f"{max(means, key=means.get)} |")
     lines += ["", "## Table 2: mean intrinsic reward per agent (final)", "",
               "| scenario | cohet_team | cohet_self | abs. difference |", "|---|---|---|---|"]
     for s in args.scenarios:
@@ -236,17 +270,17 @@ def report(args: argparse.Namespace, jobs: list[Job]) -> Path:
         means = {v: statistics.mean(x) for v, x in vals.items() if x}
         diff = (f"{abs(means['cohet_team'] - means['cohet_self']):.4f}"
                 if len(means) == 2 else "n/a")
-        lines.append(f"| {s} | {_mean_std(vals['cohet_team'])} | {_mean_std(vals['cohet_self'])}"
-                     f" | {diff} |")
+        team, own = (_mean_std(vals[v], args.seeds) for v in ("cohet_team", "cohet_self"))
+        lines.append(f"| {s} | {team} | {own} | {diff} |")
     iters3 = math.ceil(args.table3_steps / args.batch)
     lines += ["", f"## Table 3: CoHet_team on navigation, 1-16 agents ({iters3} iterations x "
               f"{args.batch} = {iters3 * args.batch:,} env steps per run)", "",
               "| agents | team return | agent return | mean r_int |", "|---|---|---|---|"]
     for n in args.table3_agents:
         rs = [r for r in t3 if r.n_agents == n and r.iterations >= iters3]
-        lines.append(f"| {n} | {_mean_std([r.final(TEAM_RETURN) for r in rs])} | "
-                     f"{_mean_std([r.final(AGENT_RETURN) for r in rs])} | "
-                     f"{_mean_std([r.final(INTRINSIC_REWARD) for r in rs])} |")
+        cells = [_mean_std([r.final(m) for r in rs], args.seeds)
+                 for m in (TEAM_RETURN, AGENT_RETURN, INTRINSIC_REWARD)]
+        lines.append(f"| {n} | " + " | ".join(cells) + " |")
     figures = []
     for s in args.scenarios:
         rs = [r for r in t1 if r.scenario.endswith(s)]
@@ -269,7 +303,7 @@ def _argv() -> list[str]:
     return ["python", "benchmarks/reproduce.py", *sys.argv[1:]]
 
 
-def main() -> None:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=48000, help="env steps per run (Table 1)")
     parser.add_argument("--table3-steps", type=int, default=24000,
@@ -296,8 +330,13 @@ def main() -> None:
                         help="one iteration of one seed per experiment, in a temp folder")
     parser.add_argument("--build-only", action="store_true",
                         help="only build (validate) every experiment's config, then exit")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     args.results = args.results.resolve()
+    return args
+
+
+def main() -> None:
+    args = parse_args()
     if args.dry_run:
         args.results = args.results.parent / (args.results.name + "_dry_run")
         shutil.rmtree(args.results, ignore_errors=True)

@@ -122,15 +122,20 @@ def head_node():
 def test_ray_job_submit_runs_a_beta_search_on_a_real_head(head_node, tmp_path: Path):
     url, env = head_node
     storage = tmp_path / "results"
-    submit = subprocess.run(
-        [RAY, "job", "submit", "--address", url, "--working-dir", str(ROOT),
-         "--runtime-env-json", '{"excludes": [".venv", "results", ".git", "*.egg-info"]}',
-         "--", sys.executable, "tune_experiments/beta_search.py", "--ray-address", "auto",
-         "--config", "configs/smoke.yaml", "--betas", "0", "0.5", "--seeds", "1",
-         "--iterations", "1", "--storage-path", str(storage)],
-        env=env, capture_output=True, text=True, timeout=600,
-    )
-    out = submit.stdout + submit.stderr
+    cmd = [RAY, "job", "submit", "--address", url, "--working-dir", str(ROOT),
+           "--runtime-env-json", '{"excludes": [".venv", "results", ".git", "*.egg-info"]}',
+           "--", sys.executable, "tune_experiments/beta_search.py", "--ray-address", "auto",
+           "--config", "configs/smoke.yaml", "--betas", "0", "0.5", "--seeds", "1",
+           "--iterations", "1", "--storage-path", str(storage)]
+    deadline = time.time() + 120
+    while True:
+        submit = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+        out = submit.stdout + submit.stderr
+        # The job API answers before the head's job agent is registered (a loaded machine:
+        # seconds later). Such a refused request creates no job; try again.
+        if "No available agent to submit job" not in out or time.time() > deadline:
+            break
+        time.sleep(3)
     assert submit.returncode == 0, out[-4000:]
     assert re.search(r"Job 'raysubmit_\w+' succeeded", out), out[-2000:]
     folder = storage / "smoke_beta_search"

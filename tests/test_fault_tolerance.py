@@ -53,13 +53,15 @@ def test_crashed_env_runner_is_restarted_and_training_goes_on(ray_session):
         (actor,) = algo.env_runner_group._worker_manager.actors().values()
         # The EnvRunner process dies (SIGKILL); Ray may restart it (RLlib sets max_restarts).
         ray.kill(actor, no_restart=False)
-        restarts, results = 0, []
-        for _ in range(6):
+        # Ray starts a new process for it; RLlib probes it back in at an iteration's start.
+        # Time-based, since a loaded machine takes longer to start a Python process.
+        restarts, results, deadline = 0, [], time.time() + 180
+        while time.time() < deadline:
             results.append(algo.train())
             restarts = results[-1]["fault_tolerance"]["num_remote_worker_restarts"]
             if restarts and results[-1]["fault_tolerance"]["num_healthy_workers"] == 1:
                 break
-            time.sleep(0.5)
+            time.sleep(1.0)
         assert restarts >= 1, [r["fault_tolerance"] for r in results]
         before = results[-1]["env_runners"]["num_env_steps_sampled_lifetime"]
         after = algo.train()
