@@ -52,6 +52,20 @@ def test_scenario_constructs_steps_and_truncates(scenario):
     assert torch.allclose(vel, agent.state.vel[0])
 
 
+@pytest.mark.parametrize("scenario", sorted(EXPECTED))
+def test_scenario_renders_off_screen(scenario):
+    """What ``rllib render`` draws: one 700 x 700 RGB frame per step, agents in colour."""
+    from rllib_cohet.envs.vmas_batch import VmasBatch, VmasConfig
+
+    batch = VmasBatch(VmasConfig.from_dict({"scenario": scenario}), num_envs=2)
+    batch.reset(seed=0)
+    frame = batch.env.render(mode="rgb_array", env_index=1)
+    assert frame.shape == (700, 700, 3) and frame.dtype == np.uint8
+    coloured = (frame.max(axis=2).astype(int) - frame.min(axis=2)) > 40
+    assert coloured.mean() > 0.001  # not a blank canvas
+    batch.env.viewer.close()
+
+
 def test_rewards_are_per_agent_exactly_as_vmas_gives_them():
     """Same seed and actions through raw VMAS and through the adapter: identical rewards."""
     import torch
