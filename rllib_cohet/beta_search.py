@@ -21,7 +21,15 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rllib_cohet.experiment import Experiment, ExperimentError
-from rllib_cohet.runs import AGENT_RETURN, INTRINSIC_REWARD, ITERATION, TEAM_RETURN, Run
+from rllib_cohet.runs import (
+    AGENT_RETURN,
+    INTRINSIC_REWARD,
+    ITERATION,
+    TEAM_RETURN,
+    Run,
+    columns_from_result_json,
+    run_from_record,
+)
 
 if TYPE_CHECKING:
     from ray.rllib.algorithms.ppo import PPOConfig
@@ -101,25 +109,18 @@ def asha(iterations: int, grace_period: int) -> Any:
 
 
 def run_from_result(result: Any) -> Run:
-    """A :class:`~rllib_cohet.runs.Run` from a Tune ``Result`` (any storage, local or cloud)."""
-    import numpy as np
+    """A :class:`~rllib_cohet.runs.Run` from a Tune ``Result``, local or cloud storage alike.
 
-    df = result.metrics_dataframe
-    columns = {} if df is None else {
-        str(c): np.asarray(df[c], dtype=float) for c in df.columns
-        if df[c].dtype.kind in "biuf"
-    }
-    config = result.config or {}
-    return Run(
-        path=Path(str(result.path)),
-        experiment=Path(str(result.path)).parent.name,
-        scenario=(config.get("env_config") or {}).get("scenario", "?"),
-        variant=((config.get("learner_config_dict") or {}).get("rllib_cohet") or {}).get(
-            "variant", "?"),
-        seed=config.get("seed"),
-        n_agents=len(config.get("policies") or {}),
-        columns=columns,
-    )
+    Reads the trial's ``result.json`` through the result's own filesystem (see
+    :mod:`rllib_cohet.runs` for why not ``progress.csv`` / ``metrics_dataframe``).
+    """
+    path = str(result.path)
+    try:
+        with result.filesystem.open_input_stream(f"{path}/result.json") as f:
+            columns = columns_from_result_json(f.read().decode())
+    except (FileNotFoundError, OSError):
+        columns = {}
+    return run_from_record(path, columns, result.config or {})
 
 
 def results_table(grid: ResultGrid) -> list[BetaResult]:

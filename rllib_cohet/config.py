@@ -232,8 +232,8 @@ def build_ppo_config(
         training["learner_config_dict"] = {"cohet": settings}
         learner = COHET_LEARNERS[learner]
     # What the run is, readable from Tune's params.json (rllib_cohet.runs labels plots by it).
-    training["learner_config_dict"] = {
-        **training.get("learner_config_dict", {}),
+    learner_config = {
+        **training.pop("learner_config_dict", {}),
         "rllib_cohet": {"variant": variant, "policy": policy},
     }
     steps_per_runner = training["train_batch_size_per_learner"] / max(1, num_env_runners)
@@ -253,8 +253,9 @@ def build_ppo_config(
                 multi_rl_module_class=parts.multi_module, rl_module_specs=module_specs
             )
         )
-        .training(**training, learner_class=learner)
-        .learners(num_learners=0, num_gpus_per_learner=num_gpus_per_learner)
+        .training(**training)
+        .learners(num_learners=0, num_gpus_per_learner=num_gpus_per_learner,
+                  learner_class=learner, learner_config_dict=learner_config)
         .fault_tolerance(**{**FAULT_TOLERANCE_DEFAULTS, **(fault_tolerance or {})})
         .debugging(seed=seed)
     )

@@ -1,10 +1,14 @@
 """Finished or running Tune trials read back from disk: their metrics per training iteration.
 
-A *run* is one Tune trial folder, ``<storage>/<experiment>/<trial>/``, holding
-``progress.csv`` (one row per iteration, flattened metric names such as
-``env_runners/team_episode_return_mean``) and ``params.json`` (the ``PPOConfig`` as a
-dict, from which scenario, variant and seed are read). Nothing here imports Ray, so reading
-and plotting results is fast and works on any machine that has the files.
+A *run* is one Tune trial folder, ``<storage>/<experiment>/<trial>/``. Its metrics are
+read from ``result.json`` (one JSON result per iteration; nested names flattened with ``/``,
+e.g. ``env_runners/team_episode_return_mean``), and scenario, variant and seed from
+``params.json`` (the ``PPOConfig`` as a dict). Not from ``progress.csv``: Tune fixes that
+file's columns at the first iteration, and RLlib reports episode metrics only once an
+episode has ended, so with 200-step episodes (100 steps per sub-env per iteration) the
+returns never reach progress.csv. ``progress.csv`` is the fallback for a folder without
+``result.json``. Nothing here imports Ray, so reading and plotting results is fast and works
+on any machine that has the files.
 
 The metrics this package logs (README "Metrics"):
 
@@ -111,34 +115,72 @@ def _float(text: str) -> float:
         return math.nan
 
 
-def read_run(trial_dir: str | Path) -> Run:
-    """Reads one trial folder (``progress.csv`` + ``params.json``).
+def _flatten(result: dict, prefix: str = "") -> dict[str, float]:
+    """Numeric leaves of a nested result, keys joined with ``/`` (``config`` left out)."""
+    flat: dict[str, float] = {}
+    for key, value in result.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            if name != "config":
+                flat.update(_flatten(value, f"{name}/"))
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            flat[name] = float(value)
+    return flat
 
-    Raises:
-        FileNotFoundError: ``trial_dir`` has no ``progress.csv``.
-    """
-    trial_dir = Path(trial_dir)
-    progress = trial_dir / "progress.csv"
-    if not progress.is_file():
-        raise FileNotFoundError(f"{trial_dir} has no progress.csv (not a Tune trial folder)")
-    with progress.open(newline="") as f:
+
+def columns_from_result_json(text: str) -> dict[str, np.ndarray]:
+    """Tune's ``result.json`` text (one JSON result per line) -> columns (NaN where absent)."""
+    rows = [_flatten(json.loads(line)) for line in text.splitlines() if line.strip()]
+    names = sorted({k for row in rows for k in row})
+    return {n: np.array([row.get(n, math.nan) for row in rows]) for n in names}
+
+
+def _columns_from_progress_csv(path: Path) -> dict[str, np.ndarray]:
+    with path.open(newline="") as f:
         rows = list(csv.DictReader(f))
     names = list(rows[0]) if rows else []
-    columns = {n: np.array([_float(r.get(n) or "") for r in rows]) for n in names}
-    params_file = trial_dir / "params.json"
-    params = json.loads(params_file.read_text()) if params_file.is_file() else {}
-    learner_cfg = params.get("learner_config_dict") or {}
-    run_info = learner_cfg.get("rllib_cohet", {})
-    policies = params.get("policies") or {}
+    return {n: np.array([_float(r.get(n) or "") for r in rows]) for n in names}
+
+
+def run_from_record(path: str | Path, columns: dict[str, np.ndarray], params: dict) -> Run:
+    """A :class:`Run` from its columns and its config dict (``params.json``)."""
+    path = Path(path)
+    run_info = (params.get("learner_config_dict") or {}).get("rllib_cohet", {})
     return Run(
-        path=trial_dir,
-        experiment=trial_dir.parent.name,
+        path=path,
+        experiment=path.parent.name,
         scenario=(params.get("env_config") or {}).get("scenario", "?"),
         variant=run_info.get("variant", "?"),
         seed=params.get("seed"),
-        n_agents=len(policies),
+        n_agents=len(params.get("policies") or {}),
         columns=columns,
     )
+
+
+def read_run(trial_dir: str | Path) -> Run:
+    """Reads one trial folder (``result.json``, else ``progress.csv``; ``params.json``).
+
+    Raises:
+        FileNotFoundError: ``trial_dir`` has neither ``result.json`` nor ``progress.csv``.
+    """
+    trial_dir = Path(trial_dir)
+    result_json, progress = trial_dir / "result.json", trial_dir / "progress.csv"
+    if result_json.is_file():
+        columns = columns_from_result_json(result_json.read_text())
+    elif progress.is_file():
+        columns = _columns_from_progress_csv(progress)
+    else:
+        raise FileNotFoundError(f"{trial_dir} has no result.json or progress.csv "
+                                f"(not a Tune trial folder)")
+    params_file = trial_dir / "params.json"
+    params = json.loads(params_file.read_text()) if params_file.is_file() else {}
+    return run_from_record(trial_dir, columns, params)
+
+
+def _is_trial(folder: Path) -> bool:
+    """A trial folder: results of its own (not Tune's driver_artifacts copy)."""
+    return "driver_artifacts" not in folder.parts and (
+        (folder / "result.json").is_file() or (folder / "progress.csv").is_file())
 
 
 def find_runs(paths: Iterable[str | Path]) -> list[Run]:
@@ -151,10 +193,12 @@ def find_runs(paths: Iterable[str | Path]) -> list[Run]:
     for p in map(Path, paths):
         if not p.exists():
             raise FileNotFoundError(f"{p} does not exist")
-        found = [p] if (p / "progress.csv").is_file() else sorted(
-            f.parent for f in p.rglob("progress.csv"))
-        found = [f for f in found if "driver_artifacts" not in f.parts]
+        if _is_trial(p):
+            found = [p]
+        else:
+            found = sorted({f.parent for pattern in ("result.json", "progress.csv")
+                            for f in p.rglob(pattern) if _is_trial(f.parent)})
         if not found:
-            raise FileNotFoundError(f"no Tune trial (progress.csv) at or below {p}")
+            raise FileNotFoundError(f"no Tune trial (result.json / progress.csv) at or below {p}")
         runs += [read_run(f) for f in found]
     return sorted(runs, key=lambda r: (r.scenario, r.variant, r.seed or 0, str(r.path)))

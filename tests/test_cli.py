@@ -241,7 +241,7 @@ def test_bad_files_exit_2(tmp_path, capsys, monkeypatch):
         ["render", str(tmp_path), "--out", "x.mp4"], capsys, monkeypatch)
     assert "--size must be in 16..2000" in _run_bad(
         ["render", str(tmp_path), "--size", "0"], capsys, monkeypatch)
-    assert "no Tune trial (progress.csv)" in _run_bad(["plot", str(tmp_path)], capsys,
+    assert "no Tune trial (result.json / progress.csv)" in _run_bad(["plot", str(tmp_path)], capsys,
                                                       monkeypatch)
 
 

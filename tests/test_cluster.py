@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import math
 import os
 import re
 import shutil
@@ -126,7 +127,11 @@ def test_ray_job_submit_runs_a_beta_search_on_a_real_head(head_node, tmp_path: P
            "--runtime-env-json", '{"excludes": [".venv", "results", ".git", "*.egg-info"]}',
            "--", sys.executable, "tune_experiments/beta_search.py", "--ray-address", "auto",
            "--config", "configs/smoke.yaml", "--betas", "0", "0.5", "--seeds", "1",
-           "--iterations", "1", "--storage-path", str(storage)]
+           "--iterations", "2", "--storage-path", str(storage),
+           # 100-step episodes, 50 steps per sub-env per iteration: the first episodes end
+           # in iteration 2, so iteration 1's result has no return (as with the paper's
+           # 200-step episodes), and the table must still find it.
+           "--set", "cohet.max_steps=100"]
     deadline = time.time() + 120
     while True:
         submit = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
@@ -142,7 +147,10 @@ def test_ray_job_submit_runs_a_beta_search_on_a_real_head(head_node, tmp_path: P
     with open(folder / "beta_search.csv") as f:
         rows = list(csv.DictReader(f))
     assert [(float(r["beta"]), int(r["iterations"]), r["status"]) for r in rows] == [
-        (0.0, 1, "ok"), (0.5, 1, "ok")]
+        (0.0, 2, "ok"), (0.5, 2, "ok")]
     assert all(float(r["intrinsic_reward"]) < 0 for r in rows)  # r_int = -error
+    assert all(math.isfinite(float(r["team_return"])) for r in rows)
+    assert all(float(r["agent_return"]) == pytest.approx(float(r["team_return"]) / 4)
+               for r in rows)
     assert (folder / "beta_search.png").stat().st_size > 10_000
     assert len(list(folder.glob("*/progress.csv"))) == 2

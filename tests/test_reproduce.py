@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import shutil
 import sys
 from pathlib import Path
 
@@ -56,9 +57,8 @@ def test_finished_experiments_are_skipped_and_unfinished_ones_resumed(reproduce,
     assert job.state(2) == "resume"
     write_trial(job.folder / "t1", "ippo", 1, [1.0])  # seed 1 stopped after 1 of 2
     assert job.state(2) == "resume"
-    write_trial(job.folder / "t2", "ippo", 1, [1.0, 3.0])
-    (job.folder / "t1" / "progress.csv").unlink()
-    (job.folder / "t1" / "params.json").unlink()
+    shutil.rmtree(job.folder / "t1")  # ... and after --resume it has finished
+    write_trial(job.folder / "t1", "ippo", 1, [1.0, 3.0])
     assert job.state(2) == "done"
 
 

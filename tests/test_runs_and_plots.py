@@ -47,15 +47,27 @@ def test_read_run_labels_and_final_values(tmp_path: Path):
     r_int = run.metric(INTRINSIC_REWARD)
     np.testing.assert_allclose(r_int, [-2.0, -0.5, NAN, -0.2, -0.3, -0.1, -0.2])
     assert run.final(INTRINSIC_REWARD) == pytest.approx((-0.3 - 0.1 - 0.2) / 3)
-    # __all_modules__ and other metrics are not agent columns.
+    # Only agent_0 logs a dynamics loss here; __all_modules__ is not an agent.
     np.testing.assert_allclose(run.metric(DYNAMICS_LOSS), 1.0 / np.arange(1, 8))
+    assert "config/lr" not in run.columns
+
+
+def test_returns_come_from_result_json_where_progress_csv_lacks_them(tmp_path: Path):
+    """Tune fixes progress.csv's columns at iteration 1, before any episode has ended."""
+    trial = write_trial(tmp_path / "e" / "t", "hetgppo", 0, [NAN, 4.0, NAN, 6.0])
+    with (trial / "progress.csv").open() as f:
+        assert TEAM_RETURN not in next(csv.reader(f))
+    np.testing.assert_allclose(read_run(trial).metric(TEAM_RETURN), [NAN, 4.0, NAN, 6.0])
+    (trial / "result.json").unlink()  # the fallback: progress.csv, as far as it goes
+    fallback = read_run(trial)
+    assert fallback.iterations == 4 and np.isnan(fallback.metric(TEAM_RETURN)).all()
 
 
 def test_missing_metric_is_nan_and_missing_folders_are_errors(tmp_path: Path):
     run = read_run(write_trial(tmp_path / "e" / "t", "hetgppo", 0, [1.0, 2.0]))
     assert np.isnan(run.metric(INTRINSIC_REWARD)).all()
     assert math.isnan(run.final(INTRINSIC_REWARD))
-    with pytest.raises(FileNotFoundError, match="no progress.csv"):
+    with pytest.raises(FileNotFoundError, match="no result.json or progress.csv"):
         read_run(tmp_path / "e")
     (tmp_path / "empty").mkdir()
     with pytest.raises(FileNotFoundError, match="no Tune trial"):
