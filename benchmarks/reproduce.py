@@ -58,6 +58,8 @@ SCENARIOS = ("flocking", "navigation", "reverse_transport", "sampling", "joint_p
 #: variant -> suffix of its configs/<scenario>_<suffix>.yaml (the paper's column order).
 VARIANTS = {"ippo": "ippo", "hetgppo": "hetgppo", "cohet_team": "team", "cohet_self": "self"}
 TABLE3_AGENTS = (1, 2, 3, 4, 8, 16)
+#: One JSON line per sweep start or resume (date, commit, command), for the tables' caption.
+SWEEP_LOG = "sweep_log.jsonl"
 #: The paper's Table 1 (mean episodic reward after 2e5 env steps), for the ordering checks.
 PAPER_TABLE1 = {
     "flocking": {"ippo": -0.73, "hetgppo": -0.49, "cohet_team": 0.41, "cohet_self": 0.28},
@@ -221,13 +223,17 @@ def report(args: argparse.Namespace, jobs: list[Job]) -> Path:
     t1 = find_runs([t1_dir]) if t1_dir.is_dir() and any(t1_dir.rglob("progress.csv")) else []
     t3 = find_runs([t3_dir]) if t3_dir.is_dir() and any(t3_dir.rglob("progress.csv")) else []
     iters = math.ceil(args.steps / args.batch)
+    log = args.results / SWEEP_LOG
+    starts = [json.loads(line) for line in log.read_text().splitlines()] if log.is_file() else []
+    ran = "; ".join(f"started {s['date']} at commit {s['commit']}: `{s['command']}`"
+                    for s in starts) or "no sweep log"
     caption = (
         f"Budget: {iters} iterations x {args.batch} env steps = {iters * args.batch:,} env steps "
         f"per run (the paper: 1000 x 60,000 = 60M); seeds 0..{args.seeds - 1}; lr {args.lr}, "
-        f"minibatch {args.minibatch}, {args.epochs} epochs; commit {_git_commit()}; "
-        f"{datetime.date.today().isoformat()}. Command: `{' '.join(_argv())}`. Final = mean of "
-        f"the last 3 iterations with a value; mean ± std over seeds (n = seeds where fewer than "
-        f"{args.seeds} finished)."
+        f"minibatch {args.minibatch}, {args.epochs} epochs. Sweep: {ran}. Tables written "
+        f"{datetime.date.today().isoformat()} at commit {_git_commit()} by "
+        f"`{' '.join(_argv())}`. Final = mean of the last 3 iterations with a value; mean ± "
+        f"std over seeds (n = seeds where fewer than {args.seeds} finished)."
     )
     lines = ["# Reproduction tables (written by benchmarks/reproduce.py)", "", caption, "",
              "## Table 1: final extrinsic episode return", "",
@@ -348,6 +354,10 @@ def main() -> None:
         sys.exit(1 if failed else 0)
     if not args.report_only:
         print(f"{len(jobs)} experiments x {args.seeds} seeds -> {args.results}", flush=True)
+        args.results.mkdir(parents=True, exist_ok=True)
+        with (args.results / SWEEP_LOG).open("a") as f:
+            f.write(json.dumps({"date": datetime.datetime.now().isoformat(timespec="minutes"),
+                                "commit": _git_commit(), "command": " ".join(_argv())}) + "\n")
         sweep(jobs, args)
     if args.dry_run:
         failed = [j.name for j in jobs if j.state(1) != "done"]

@@ -31,6 +31,9 @@ CURVES: dict[str, tuple[str, str]] = {
     DYNAMICS_LOSS: ("dynamics_loss", "dynamics model loss (agent mean)"),
 }
 X_AXES = {ENV_STEPS: "env steps", ITERATION: "training iteration"}
+#: One colour per variant in every figure (legend order: this order).
+VARIANT_COLORS = {"ippo": "tab:red", "hetgppo": "tab:green", "cohet_team": "tab:orange",
+                  "cohet_self": "tab:blue"}
 
 
 def _finite(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -88,11 +91,14 @@ def plot_metric(
         groups: dict[str, list[Run]] = defaultdict(list)
         for run in runs:
             groups[run.variant].append(run)
-        for variant, members in groups.items():
+        order = [*VARIANT_COLORS, *sorted(set(groups) - set(VARIANT_COLORS))]
+        for variant in [v for v in order if v in groups]:
+            members = groups[variant]
             xv, mv, sv = seed_band(members, metric, x)
             if not len(mv):
                 continue
-            (line,) = ax.plot(xv, mv, label=f"{variant} ({len(members)} seeds)")
+            (line,) = ax.plot(xv, mv, label=f"{variant} ({len(members)} seeds)",
+                              color=VARIANT_COLORS.get(variant))
             ax.fill_between(xv, mv - sv, mv + sv, alpha=0.2, color=line.get_color())
             drawn += 1
     else:
