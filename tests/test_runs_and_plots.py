@@ -151,3 +151,31 @@ def test_param_space_grids_beta_and_seeds():
     het = load_experiment(ROOT / "configs" / "sampling_hetgppo.yaml")
     with pytest.raises(ExperimentError, match="no beta to search"):
         param_space(build_config(het), het, [0.1], seeds=1)
+
+
+def _beta_search_script():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(
+        "beta_search_script", ROOT / "tune_experiments" / "beta_search.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["--betas", "0", "-1"], "beta must be a finite number >= 0, got -1.0"),
+    (["--config", "configs/sampling_hetgppo.yaml"], "no beta to search"),
+    (["--config", "configs/nope.yaml"], "nope.yaml"),
+    (["--scheduler", "asha", "--iterations", "3", "--grace-period", "5"],
+     "--grace-period must be in 1..3"),
+])
+def test_beta_search_bad_input_exits_2_before_ray(argv, expected, tmp_path, monkeypatch,
+                                                   capsys):
+    """Run from another folder (as `ray submit` does): configs/ is found in the checkout."""
+    script = _beta_search_script()
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr("rllib_cohet.train.init_ray", lambda *a, **k: pytest.fail("Ray"))
+    assert script.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("beta_search: error: ") and expected in err[0]

@@ -61,6 +61,22 @@ def _args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
+def resolve_config(path: str) -> Path:
+    """``path`` as given, else relative to the project checkout rllib_cohet is installed from.
+
+    ``ray submit`` copies only this script to the head and runs it from the home folder;
+    the cluster YAMLs install the checkout there (``pip install -e ~/rllib-cohet``), so
+    ``--config configs/sampling_team.yaml`` still names the same file.
+    """
+    import rllib_cohet
+
+    given = Path(path).expanduser()
+    project = Path(rllib_cohet.__file__).resolve().parents[1] / path
+    if given.is_file() or given.is_absolute() or not project.is_file():
+        return given  # a missing file is reported by load_experiment, with its path
+    return project
+
+
 def main(argv: list[str] | None = None) -> int:
     args = _args(argv)
     try:
@@ -68,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
 
         betas = check_betas(args.betas)
         stop = json.dumps({"training_iteration": args.iterations})
-        exp = load_experiment(args.config, args.overrides, stop)
+        exp = load_experiment(resolve_config(args.config), args.overrides, stop)
         config = build_config(exp)
         space = param_space(config, exp, betas, args.seeds)
         scheduler = asha(args.iterations, args.grace_period) if args.scheduler == "asha" else None
