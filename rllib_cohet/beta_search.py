@@ -97,15 +97,48 @@ def param_space(config: PPOConfig, exp: Experiment, betas: Sequence[float],
 
 
 def asha(iterations: int, grace_period: int) -> Any:
-    """ASHA on the extrinsic team return (max), over training iterations."""
-    from ray.tune.schedulers import ASHAScheduler
+    """ASHA on the extrinsic team return (max), over training iterations.
+
+    RLlib reports no episode return in an iteration in which no episode ended: the metric
+    is missing (before the first episode end) or NaN. Tune's strict metric check would stop
+    the search at the first such result, and a NaN would be ranked at a rung; so the check
+    is turned off for this process (``TUNE_DISABLE_STRICT_METRIC_CHECKING=1``) and
+    :class:`FiniteASHA` ranks a trial at its first finite result at or after each rung.
+    """
+    import os
 
     if not 1 <= grace_period <= iterations:
         raise ExperimentError(
             f"--grace-period must be in 1..{iterations} (the iterations), got {grace_period}"
         )
-    return ASHAScheduler(time_attr=ITERATION, metric=TEAM_RETURN, mode="max",
-                         max_t=iterations, grace_period=grace_period, reduction_factor=2)
+    os.environ["TUNE_DISABLE_STRICT_METRIC_CHECKING"] = "1"
+    return _finite_asha_class()(time_attr=ITERATION, metric=TEAM_RETURN, mode="max",
+                                max_t=iterations, grace_period=grace_period,
+                                reduction_factor=2)
+
+
+def _finite_asha_class() -> type:
+    from ray.tune.schedulers import ASHAScheduler, TrialScheduler
+
+    class FiniteASHA(ASHAScheduler):
+        """ASHA that treats a missing or NaN metric as no result yet (continue)."""
+
+        def _finite(self, result: dict) -> bool:
+            value = result.get(self._metric)
+            return value is not None and value == value
+
+        def on_trial_result(self, tune_controller, trial, result):
+            if not self._finite(result):
+                return TrialScheduler.CONTINUE
+            return super().on_trial_result(tune_controller, trial, result)
+
+        def on_trial_complete(self, tune_controller, trial, result):
+            if self._finite(result):
+                super().on_trial_complete(tune_controller, trial, result)
+            else:
+                self._trial_info.pop(trial.trial_id, None)
+
+    return FiniteASHA
 
 
 def run_from_result(result: Any) -> Run:

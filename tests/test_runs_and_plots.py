@@ -179,3 +179,28 @@ def test_beta_search_bad_input_exits_2_before_ray(argv, expected, tmp_path, monk
     assert script.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("beta_search: error: ") and expected in err[0]
+
+
+def test_asha_waits_for_a_finite_return_and_then_ranks_it(monkeypatch):
+    """No episode ended -> the return is missing or NaN: continue, and do not record it."""
+    import os
+    import types
+
+    from ray.tune.schedulers import TrialScheduler
+
+    from rllib_cohet.beta_search import asha
+
+    monkeypatch.delenv("TUNE_DISABLE_STRICT_METRIC_CHECKING", raising=False)
+    scheduler = asha(iterations=4, grace_period=1)
+    assert os.environ["TUNE_DISABLE_STRICT_METRIC_CHECKING"] == "1"
+    a, b = types.SimpleNamespace(trial_id="a"), types.SimpleNamespace(trial_id="b")
+    for trial in (a, b):
+        scheduler.on_trial_add(None, trial)
+    go, stop = TrialScheduler.CONTINUE, TrialScheduler.STOP
+    assert scheduler.on_trial_result(None, a, {"training_iteration": 1}) == go
+    assert scheduler.on_trial_result(None, a, {"training_iteration": 2, TEAM_RETURN: 10.0}) == go
+    assert scheduler.on_trial_result(None, b, {"training_iteration": 1, TEAM_RETURN: NAN}) == go
+    # b's first finite result is ranked at the rung it passed, against a's 10.
+    assert scheduler.on_trial_result(None, b, {"training_iteration": 2, TEAM_RETURN: 5.0}) == stop
+    with pytest.raises(ExperimentError, match="--grace-period must be in 1..4"):
+        asha(iterations=4, grace_period=0)
