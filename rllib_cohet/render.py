@@ -69,6 +69,8 @@ def render(checkpoint: str | Path, out: str | Path, *, max_steps: int | None = N
         frames = [batch.env.render(mode="rgb_array", env_index=0)]
         team_return = 0.0
         for t in range(steps):
+            # The runner's own acting step (this package's VmasEnvRunner): one joint forward,
+            # the deterministic action, mapped to the env's action bounds.
             _, to_env, _ = runner._act(obs, explore=False, random_actions=False, t=t)
             obs, rewards, terminated, truncated = batch.step(to_env)
             team_return += float(rewards[0].sum())
