@@ -279,10 +279,11 @@ def report(args: argparse.Namespace, jobs: list[Job]) -> Path:
         team, own = (_mean_std(vals[v], args.seeds) for v in ("cohet_team", "cohet_self"))
         lines.append(f"| {s} | {team} | {own} | {diff} |")
     iters3 = math.ceil(args.table3_steps / args.batch)
-    lines += ["", f"## Table 3: CoHet_team on navigation, 1-16 agents ({iters3} iterations x "
-              f"{args.batch} = {iters3 * args.batch:,} env steps per run)", "",
-              "| agents | team return | agent return | mean r_int |", "|---|---|---|---|"]
-    for n in args.table3_agents:
+    if iters3:
+        lines += ["", f"## Table 3: CoHet_team on navigation, 1-16 agents ({iters3} iterations "
+                  f"x {args.batch} = {iters3 * args.batch:,} env steps per run)", "",
+                  "| agents | team return | agent return | mean r_int |", "|---|---|---|---|"]
+    for n in args.table3_agents if iters3 else ():
         rs = [r for r in t3 if r.n_agents == n and r.iterations >= iters3]
         cells = [_mean_std([r.final(m) for r in rs], args.seeds)
                  for m in (TEAM_RETURN, AGENT_RETURN, INTRINSIC_REWARD)]
