@@ -83,7 +83,7 @@ class Run:
 
     @property
     def rows(self) -> int:
-        """Rows of progress.csv."""
+        """Rows read: one per reported training iteration."""
         return len(next(iter(self.columns.values()), ()))
 
     def agent_mean(self, name: str) -> np.ndarray:
