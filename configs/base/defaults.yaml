@@ -2,8 +2,9 @@
 # It holds only what is not already a default in code: PPO settings come from
 # rllib_cohet/config.py (PPO_DEFAULTS: gamma 0.99, lambda 0.9, clip 0.2, lr 5e-5, ...),
 # CoHet's from COHET_DEFAULTS (beta 0.05, l2 error, dynamics lr 1e-3), the communication
-# radius from DEFAULT_COMM_RADIUS, and the episode length (200 steps, the paper's) from
-# VmasConfig.max_steps.
+# radius from DEFAULT_COMM_RADIUS, the episode length (200 steps, the paper's) from
+# VmasConfig.max_steps, and fault tolerance (crashed EnvRunners restarted after 5 s) from
+# FAULT_TOLERANCE_DEFAULTS; any of these can be set in a file's config: / cohet: block.
 run: PPO
 
 stop:

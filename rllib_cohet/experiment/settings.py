@@ -60,19 +60,16 @@ class Experiment:
                 kwargs[key] = p[key]
         if "device" in p:
             kwargs["vmas_device"] = p["device"]
-        cohet = {k: p[k] for k in schema.COHET_SETTING_KEYS if k in p}
-        if cohet:
-            kwargs["cohet"] = cohet
-        env_config = {k: p[k] for k in schema.ENV_CONFIG_KEYS if k in p}
-        if env_config:
-            kwargs["env_config"] = env_config
         kwargs.update({k: c[k] for k in schema.RUNNER_KEYS if k in c})
-        fault_tolerance = {k: c[k] for k in schema.FAULT_TOLERANCE_KEYS if k in c}
-        if fault_tolerance:
-            kwargs["fault_tolerance"] = fault_tolerance
-        training = {k: c[k] for k in schema.TRAINING_KEYS if k in c}
-        if training:
-            kwargs["training"] = training
+        # build_ppo_config arguments that take a dict of the given keys (omitted when empty).
+        grouped = (("cohet", p, schema.COHET_SETTING_KEYS),
+                   ("env_config", p, schema.ENV_CONFIG_KEYS),
+                   ("fault_tolerance", c, schema.FAULT_TOLERANCE_KEYS),
+                   ("training", c, schema.TRAINING_KEYS))
+        for argument, source, keys in grouped:
+            values = {k: source[k] for k in keys if k in source}
+            if values:
+                kwargs[argument] = values
         return kwargs
 
 
