@@ -62,15 +62,16 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                     "folder (its newest checkpoint)")
     ev.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
 
-    rend = sub.add_parser("render", help="one deterministic episode of a checkpoint as a GIF")
+    rend = sub.add_parser("render", help="one deterministic episode of a checkpoint as a GIF "
+                          "or MP4")
     rend.add_argument("checkpoint", help="a checkpoint_* folder, or a folder with checkpoints "
                       "below it (the newest)")
-    rend.add_argument("--out", default="episode.gif", help="the .gif to write "
-                      "(default episode.gif)")
+    rend.add_argument("--out", default="episode.gif", help="the .gif (default episode.gif) "
+                      "or .mp4 to write (MP4: pip install 'rllib-cohet[video]')")
     rend.add_argument("--steps", type=int, help="steps to draw (default: the episode length)")
     rend.add_argument("--fps", type=int, default=20, help="frames per second (default 20)")
     rend.add_argument("--seed", type=int, default=0, help="seed of the episode (default 0)")
-    rend.add_argument("--size", type=int, default=400, help="GIF width = height in pixels "
+    rend.add_argument("--size", type=int, default=400, help="width = height in pixels "
                       "(default 400)")
 
     plot = sub.add_parser("plot", help="learning-curve PNGs from runs' progress.csv")

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -90,6 +91,23 @@ def test_render_writes_an_animated_gif(smoke_run, ray_session, tmp_path, capsys)
     first = gif.convert("RGB")
     gif.seek(50)
     assert ImageChops.difference(first, gif.convert("RGB")).getbbox() is not None  # it moved
+
+
+def test_render_writes_an_mp4_whose_frames_read_back(smoke_run, ray_session, tmp_path, capsys):
+    import imageio_ffmpeg
+
+    _, storage = smoke_run
+    out = tmp_path / "episode.mp4"
+    assert cli.main(["render", str(storage / "smoke"), "--out", str(out), "--size", "97",
+                     "--steps", "19", "--fps", "10"]) == 0
+    assert f"wrote {out}: 20 frames 96x96" in capsys.readouterr().out  # 97 -> even 96
+    frames, seconds = imageio_ffmpeg.count_frames_and_secs(str(out))
+    assert (frames, seconds) == (20, pytest.approx(2.0, abs=0.05))
+    reader = imageio_ffmpeg.read_frames(str(out))
+    meta = next(reader)
+    assert tuple(meta["size"]) == (96, 96) and meta["codec"] == "h264"
+    first = np.frombuffer(next(reader), np.uint8)
+    assert first.size == 96 * 96 * 3 and first.std() > 0  # a drawn scene, not a blank frame
 
 
 def test_plot_writes_learning_curves_of_a_run(smoke_run, tmp_path, capsys):
@@ -237,8 +255,8 @@ def test_bad_files_exit_2(tmp_path, capsys, monkeypatch):
     ev = _run_bad(["evaluate", str(tmp_path)], capsys, monkeypatch)
     assert "no RLlib checkpoint" in ev
     assert "no RLlib checkpoint" in _run_bad(["render", str(tmp_path)], capsys, monkeypatch)
-    assert "--out must end in .gif, got 'x.mp4'" in _run_bad(
-        ["render", str(tmp_path), "--out", "x.mp4"], capsys, monkeypatch)
+    assert "--out must end in .gif or .mp4, got 'x.avi'" in _run_bad(
+        ["render", str(tmp_path), "--out", "x.avi"], capsys, monkeypatch)
     assert "--size must be in 16..2000" in _run_bad(
         ["render", str(tmp_path), "--size", "0"], capsys, monkeypatch)
     assert "no Tune trial (result.json / progress.csv)" in _run_bad(["plot", str(tmp_path)], capsys,
