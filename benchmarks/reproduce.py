@@ -43,6 +43,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from rllib_cohet.progress import RunsProgress  # noqa: E402
 from rllib_cohet.runs import (  # noqa: E402
     AGENT_RETURN,
     DYNAMICS_LOSS,
@@ -160,9 +161,11 @@ def sweep(jobs: list[Job], args: argparse.Namespace) -> None:
     logs = args.results / "logs"
     logs.mkdir(parents=True, exist_ok=True)
     todo = []
+    progress = RunsProgress(len(jobs), label="runs")
     for job in jobs:
         state = job.state(args.seeds)
         if state == "done":
+            progress.done += 1
             print(f"  skip {job.name}: all {args.seeds} seeds finished", flush=True)
             continue
         if state == "new" and job.folder.exists():
@@ -170,7 +173,7 @@ def sweep(jobs: list[Job], args: argparse.Namespace) -> None:
         todo.append((job, state))
     start = time.perf_counter()
     running: list[tuple[Job, subprocess.Popen, float]] = []
-    done = 0
+    progress.start_s = time.monotonic()
     while todo or running:
         while todo and len(running) < args.jobs:
             job, state = todo.pop(0)
@@ -186,10 +189,10 @@ def sweep(jobs: list[Job], args: argparse.Namespace) -> None:
             if proc.poll() is None:
                 continue
             running.remove(entry)
-            done += 1
             status = "ok" if proc.returncode == 0 else f"FAILED (exit {proc.returncode})"
-            print(f"  [{done}] {job.name}: {status} in {time.perf_counter() - t0:.0f} s "
-                  f"(sweep {time.perf_counter() - start:.0f} s)", flush=True)
+            print(f"  {job.name}: {status} in {time.perf_counter() - t0:.0f} s "
+                  f"(sweep {time.perf_counter() - start:.0f} s); {progress.finished()}",
+                  flush=True)
 
 
 def _mean_std(values: list[float], expected: int) -> str:

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 from ray import tune
 
 from rllib_cohet.experiment import Experiment, ExperimentError
+from rllib_cohet.progress import RunsProgress, train_progress
 
 if TYPE_CHECKING:
     from ray.rllib.algorithms.ppo import PPOConfig
@@ -26,9 +27,22 @@ THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
 class IterationLine(tune.Callback):
-    """Prints one line per trial result: iteration, env steps, returns, mean r_int."""
+    """Prints one line per trial result: iteration, env steps, returns, mean r_int, ETA.
+
+    With a budget among the stop criteria (iterations, env steps, episodes, seconds) the
+    iteration or env-step count shows ``i/N`` and the line ends with the ETA
+    (:func:`rllib_cohet.progress.train_progress`), e.g.
+    ``[run_1] iter   12/1000  env_steps     72000  ...  6.1s  ETA 1h41m``.
+
+    Args:
+        stop: The trials' Tune stop criteria.
+    """
+
+    def __init__(self, stop: dict[str, Any] | None = None) -> None:
+        self.stop = dict(stop or {})
 
     def on_trial_result(self, iteration: int, trials: list, trial: Any, result: dict, **info):
+        progress = train_progress(self.stop, result)
         runners = result.get("env_runners", {})
         team = runners.get("team_episode_return_mean", math.nan)
         agent = runners.get("agent_mean_episode_return_mean", math.nan)
@@ -44,11 +58,44 @@ class IterationLine(tune.Callback):
         ]
         r_int_text = f"  r_int {sum(r_int) / len(r_int):8.4f}" if r_int else ""
         steps = int(runners.get("num_env_steps_sampled_lifetime", 0))
+        others = "".join(f"  {label} {progress.done[label]:.0f}{progress.of(label)}"
+                         for label in progress.totals if label not in ("iter", "env_steps"))
+        eta = f"  {progress.eta()}" if progress.totals else ""
         print(
-            f"[{trial}] iter {result.get('training_iteration', 0):4d}  env_steps {steps:9d}  "
-            f"{returns}{r_int_text}  {result.get('time_this_iter_s', 0.0):6.1f}s",
+            f"[{trial}] iter {result.get('training_iteration', 0):4d}{progress.of('iter')}  "
+            f"env_steps {steps:9d}{progress.of('env_steps')}  {returns}{r_int_text}  "
+            f"{result.get('time_this_iter_s', 0.0):6.1f}s{others}{eta}",
             flush=True,
         )
+
+
+class TrialsDone(tune.Callback):
+    """Prints ``trials 3/12 done, ETA 41m05s`` each time a trial ends (finished or errored).
+
+    Args:
+        total: Trials in the experiment (a resumed one counts the trials it restores as
+            finished already).
+    """
+
+    def __init__(self, total: int) -> None:
+        self.total = total
+        self.progress = RunsProgress(total, label="trials")
+
+    def setup(self, **info) -> None:
+        self.progress = RunsProgress(self.total, label="trials")  # the clock starts at fit()
+
+    def on_trial_start(self, iteration: int, trials: list, trial: Any, **info) -> None:
+        if self.progress.done_here == 0:  # a resumed experiment: its finished trials count
+            self.progress.done = sum(t.status in ("TERMINATED", "ERROR") for t in trials)
+
+    def _ended(self, trial: Any) -> None:
+        print(f"[{trial}] ended: {self.progress.finished()}", flush=True)
+
+    def on_trial_complete(self, iteration: int, trials: list, trial: Any, **info) -> None:
+        self._ended(trial)
+
+    def on_trial_error(self, iteration: int, trials: list, trial: Any, **info) -> None:
+        self._ended(trial)
 
 
 def init_ray(address: str | None, num_cpus: int | None = None) -> bool:
@@ -150,7 +197,7 @@ def run_experiment(
                 storage_path=storage,
                 stop=exp.stop or None,
                 checkpoint_config=tune.CheckpointConfig(**exp.checkpoint),
-                callbacks=[IterationLine()],
+                callbacks=[IterationLine(exp.stop)],
                 verbose=verbose,
             ),
         )

@@ -48,7 +48,7 @@ def test_train_writes_tune_outputs_and_a_checkpoint(smoke_run):
     assert (trial / "result.json").stat().st_size > 0
     assert list(trial.glob("events.out.tfevents.*"))
     assert (trial / "checkpoint_000000" / "rllib_checkpoint.json").is_file()
-    assert re.search(r"\[smoke_\w+\] iter +1 +env_steps +200 ", proc.stdout)
+    assert re.search(r"\[smoke_\w+\] iter +1/1 +env_steps +200 .* ETA 0s$", proc.stdout, re.M)
 
 
 def test_evaluate_prints_agent_and_team_returns(smoke_run, ray_session, capsys):

@@ -101,7 +101,7 @@ def main(argv: list[str] | None = None) -> int:
         summary,
         write_csv,
     )
-    from rllib_cohet.train import IterationLine, init_ray
+    from rllib_cohet.train import IterationLine, TrialsDone, init_ray
 
     name = args.name or f"{exp.name}_beta_search"
     storage = args.storage_path
@@ -125,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
                     storage_path=storage,
                     stop=exp.stop,
                     checkpoint_config=tune.CheckpointConfig(**exp.checkpoint),
-                    callbacks=[IterationLine()],
+                    callbacks=[IterationLine(exp.stop),
+                               TrialsDone(len(betas) * args.seeds)],
                     verbose=0,
                 ),
             )
