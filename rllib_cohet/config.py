@@ -36,6 +36,7 @@ from ray.rllib.core.rl_module.multi_rl_module import MultiRLModule, MultiRLModul
 from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
 from ray.rllib.env.multi_agent_env_runner import MultiAgentEnvRunner
 
+from rllib_cohet.envs.episode_callbacks import import_callbacks
 from rllib_cohet.envs.scenarios import check_scenario_kwargs, num_agents
 from rllib_cohet.envs.vmas_batch import VmasConfig, agent_ids
 from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
@@ -151,6 +152,7 @@ def build_ppo_config(
     policy: str | None = None,
     cohet: dict[str, Any] | None = None,
     fault_tolerance: dict[str, Any] | None = None,
+    callbacks: str | type | None = None,
 ) -> PPOConfig:
     """Builds the complete multi-agent ``PPOConfig`` for ``scenario`` and ``variant``.
 
@@ -174,6 +176,9 @@ def build_ppo_config(
         policy: The policy under a CoHet variant (default "hetgppo").
         cohet: Overrides of :data:`COHET_DEFAULTS` (CoHet variants only).
         fault_tolerance: Overrides of :data:`FAULT_TOLERANCE_DEFAULTS`.
+        callbacks: The user's ``RLlibCallback`` subclass, or its dotted path
+            (``"my_module.MyCallbacks"``, :func:`~rllib_cohet.envs.episode_callbacks.
+            import_callbacks`); both env runners call its episode callbacks.
 
     Returns:
         The config; ``.build_algo()`` gives the algorithm.
@@ -236,9 +241,11 @@ def build_ppo_config(
         **training.pop("learner_config_dict", {}),
         "rllib_cohet": {"variant": variant, "policy": policy},
     }
+    if isinstance(callbacks, str):
+        callbacks = import_callbacks(callbacks)
     steps_per_runner = training["train_batch_size_per_learner"] / max(1, num_env_runners)
     fragment = max(1, math.ceil(steps_per_runner / num_envs_per_env_runner))
-    return (
+    config = (
         PPOConfig()
         .environment(VmasMultiAgentEnv, env_config=env_config, disable_env_checking=True)
         .env_runners(
@@ -259,6 +266,7 @@ def build_ppo_config(
         .fault_tolerance(**{**FAULT_TOLERANCE_DEFAULTS, **(fault_tolerance or {})})
         .debugging(seed=seed)
     )
+    return config.callbacks(callbacks) if callbacks is not None else config
 
 
 def _cohet_settings(cohet: dict[str, Any] | None, variant: str, radius: float) -> dict[str, Any]:

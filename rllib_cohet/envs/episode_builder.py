@@ -10,6 +10,7 @@ prototype's sampling time building episodes one step at a time.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import gymnasium as gym
@@ -57,7 +58,7 @@ def build_episodes(
     *,
     agent_ids: list[str],
     episode_ids: list[str],
-    new_episode_id,
+    new_episode_id: Callable[[int], str],
     env_t: np.ndarray,
     observation_space: gym.Space,
     action_space: gym.Space,
@@ -70,7 +71,8 @@ def build_episodes(
         agent_ids: Agent ids in agent-axis order; each agent maps to the module of its name.
         episode_ids: Current episode id per sub-env at the start of the rollout; updated in
             place to the ids of the episodes still running at its end.
-        new_episode_id: Callable returning a fresh episode id.
+        new_episode_id: Sub-env index -> the id of its next episode (called once per
+            episode that ends in the rollout, in sub-env then time order).
         env_t: ``[N]`` steps each sub-env's current episode had taken before the rollout;
             updated in place.
         observation_space: One agent's observation space.
@@ -95,7 +97,7 @@ def build_episodes(
                          episode_ids[e], int(env_t[e]), agent_ids, observation_space,
                          action_space, now)
             )
-            episode_ids[e], env_t[e], start = new_episode_id(), 0, t_end + 1
+            episode_ids[e], env_t[e], start = new_episode_id(e), 0, t_end + 1
         if start < T and include_ongoing:
             episodes.append(
                 _episode(rollout, e, start, T, None, False, False, episode_ids[e],

@@ -8,10 +8,14 @@ step for all sub-envs and agents, samples and clips the actions as one tensor, r
 stacked arrays and builds the episodes in bulk at the end
 (:mod:`rllib_cohet.envs.episode_builder`).
 
+RLlib's episode callbacks (``on_episode_created/start/step/end``) are called through
+:class:`~rllib_cohet.envs.episode_callbacks.EpisodeCallbacks`, which costs nothing per step
+unless ``on_episode_step`` is overridden (see there for where the calls differ from RLlib's).
+
 What it gives up, on purpose: custom env-to-module / module-to-env connectors (refused at
 construction; use the stock runner with :class:`~rllib_cohet.envs.VmasMultiAgentEnv` for
-those) and the per-step ``on_episode_*`` callbacks (``on_sample_end`` is still called).
-Continuation chunks have no lookback buffer (``episode_lookback_horizon`` is not used).
+those). Continuation chunks have no lookback buffer (``episode_lookback_horizon`` is not
+used).
 
 Metrics: RLlib's standard env-runner metrics (``episode_return_mean`` is the team return,
 summed over agents, as in RLlib; ``agent_episode_returns_mean``, ``episode_len_mean``,
@@ -24,7 +28,7 @@ from __future__ import annotations
 import math
 import time
 import uuid
-from collections import defaultdict
+from collections import defaultdict, deque
 
 import numpy as np
 import torch
@@ -50,6 +54,7 @@ from ray.rllib.utils.typing import ResultDict
 
 from rllib_cohet.envs.actions import actions_for_env
 from rllib_cohet.envs.episode_builder import Rollout, build_episodes
+from rllib_cohet.envs.episode_callbacks import EpisodeCallbacks
 from rllib_cohet.envs.vmas_batch import VmasBatch, VmasConfig
 from rllib_cohet.envs.vmas_vector_env import VmasVectorEnv
 from rllib_cohet.threads import pin_torch_threads
@@ -82,6 +87,7 @@ class VmasEnvRunner(MultiAgentEnvRunner):
             # call does not flip every submodule to eval and back to train.
             self.module.foreach_module(lambda mid, m: m.eval())
         self._done_stats: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._episode_callbacks = EpisodeCallbacks(self)
 
     # ------------------------------------------------------------------ env
 
@@ -133,6 +139,8 @@ class VmasEnvRunner(MultiAgentEnvRunner):
         self._ep_len = np.zeros(n, dtype=np.int64)
         self._ep_start = np.full(n, time.perf_counter())
         self._needs_initial_reset = False
+        self._episode_callbacks.forget_running()
+        self._episode_callbacks.started(range(n), self._episode_ids, self._obs.cpu().numpy())
 
     # ------------------------------------------------------------------ acting
 
@@ -200,6 +208,8 @@ class VmasEnvRunner(MultiAgentEnvRunner):
         obs, actions, rewards, terms, truncs = [self._obs], [], [], [], []
         extras: dict[str, list[torch.Tensor]] = defaultdict(list)
         final_obs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        next_ids: dict[int, deque[str]] = defaultdict(deque)  # episodes begun in the rollout
+        callbacks = self._episode_callbacks
         n_done, t = 0, 0
         while (t < num_steps) if num_episodes is None else (n_done < num_episodes):
             a, a_env, extra = self._act(obs[-1], explore, random_actions, t_global + t * N)
@@ -208,6 +218,9 @@ class VmasEnvRunner(MultiAgentEnvRunner):
             self._ep_return += r
             self._ep_len += 1
             done = term | trunc
+            if callbacks.live_steps:  # on_episode_step overridden: a loop over sub-envs
+                callbacks.stepped(next_obs.cpu().numpy(), a.numpy(), r.numpy(), term.numpy(),
+                                  trunc.numpy(), {c: v.numpy() for c, v in extra.items()})
             if bool(done.any()):
                 idx = done.nonzero().flatten()
                 terminal = next_obs[idx.to(next_obs.device)].cpu().numpy()
@@ -215,6 +228,11 @@ class VmasEnvRunner(MultiAgentEnvRunner):
                 self._record_done(idx)
                 n_done += len(idx)
                 next_obs = self.env.batch.reset_done(done.to(next_obs.device))
+                envs = idx.tolist()
+                ids = [uuid.uuid4().hex for _ in envs]
+                for e, episode_id in zip(envs, ids, strict=True):
+                    next_ids[e].append(episode_id)
+                callbacks.started(envs, ids, next_obs[idx.to(next_obs.device)].cpu().numpy())
             actions.append(a)
             rewards.append(r)
             terms.append(term)
@@ -243,12 +261,13 @@ class VmasEnvRunner(MultiAgentEnvRunner):
             rollout,
             agent_ids=self._agent_ids,
             episode_ids=self._episode_ids,
-            new_episode_id=lambda: uuid.uuid4().hex,
+            new_episode_id=lambda e: next_ids[e].popleft(),
             env_t=self._env_t,
             observation_space=self.env.batch.observation_space,
             action_space=self.env.batch.action_space,
             include_ongoing=num_episodes is None,
         )
+        callbacks.sampled(episodes)
         if num_episodes is not None:
             self._needs_initial_reset = True
         self._log_sampled(N * t, n, rollout)

@@ -133,6 +133,9 @@ RUNNER_KEYS: dict[str, Spec] = {
     "num_envs_per_env_runner": integer(1),
     "seed": optional(integer(0)),
     "num_gpus_per_learner": number(0),
+    # 'module.ClassName' of an RLlibCallback subclass (imported by build_ppo_config)
+    "callbacks": Spec("a dotted path 'module.ClassName'",
+                      lambda v: isinstance(v, str) and "." in v.strip(".")),
 }
 
 #: ``config:`` keys passed to ``PPOConfig.fault_tolerance(...)`` (defaults:

@@ -160,6 +160,8 @@ def _validate(name: str, body: dict[str, Any], source: str) -> Experiment:
             config[new] = config.pop(old)
     _check_keys(config, schema.CONFIG_KEYS, "config.", schema.LEGACY_CONFIG_KEYS,
                 schema.MANAGED_CONFIG_KEYS, also_valid=tuple(schema.ALIASES))
+    if "callbacks" in config:
+        _check_callbacks_module(config["callbacks"])
     checkpoint = dict(body.get("checkpoint_config", {}))
     _check_keys(checkpoint, schema.CHECKPOINT_KEYS, "checkpoint_config.")
     plugin = dict(body.get("cohet", {}))
@@ -213,6 +215,24 @@ def _check_keys(
             raise ExperimentError(
                 f"{prefix}{key} must be {spec.kind}, got {value!r} ({type(value).__name__})"
             )
+
+
+def _check_callbacks_module(path: str) -> None:
+    """The module of ``config.callbacks`` can be found (found, not imported: Ray stays out)."""
+    import importlib.util
+    import os
+    import sys
+
+    module = path.rpartition(".")[0]
+    if os.getcwd() not in sys.path and "" not in sys.path:
+        sys.path.append(os.getcwd())  # as import_callbacks does
+    try:
+        found = importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        found = False
+    if not found:
+        raise ExperimentError(f"config.callbacks {path!r}: cannot import {module!r} (no such "
+                              f"module); put it in the current folder or on PYTHONPATH")
 
 
 def _check_stop(stop: dict[str, Any]) -> None:
