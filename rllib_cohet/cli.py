@@ -1,4 +1,4 @@
-"""The ``rllib`` console script (alias ``rllib-cohet``): train, evaluate, render, plot.
+"""The ``rllib`` console script (alias ``rllib-cohet``): train, evaluate, render, export, plot.
 
 Ray 2.61 ships no ``rllib`` command; this one takes the former RLlib CLI's experiment YAML
 (see :mod:`rllib_cohet.experiment`) and flags::
@@ -6,6 +6,7 @@ Ray 2.61 ships no ``rllib`` command; this one takes the former RLlib CLI's exper
     rllib train --file configs/sampling_team.yaml [--stop JSON] [--set config.lr=1e-4 ...]
     rllib evaluate results/sampling_team [--episodes 10]
     rllib render results/sampling_team --out sampling.gif
+    rllib export results/sampling_team --agent agent_0 --out agent_0.pt
     rllib plot results/sampling_team results/sampling_hetgppo --out plots
 
 Every user error (bad YAML, unknown or legacy key, wrong type or value) ends with one line
@@ -31,7 +32,7 @@ def _parser(prog: str) -> argparse.ArgumentParser:
         prog=prog, description="Train and evaluate HetGPPO / CoHet on VMAS with RLlib."
     )
     sub = parser.add_subparsers(dest="command", required=True,
-                                metavar="{train,evaluate,render,plot}")
+                                metavar="{train,evaluate,render,export,plot}")
 
     train = sub.add_parser("train", help="run an experiment YAML through Ray Tune")
     train.add_argument("-f", "--file", "--config-file", dest="file", required=True,
@@ -73,6 +74,13 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     rend.add_argument("--seed", type=int, default=0, help="seed of the episode (default 0)")
     rend.add_argument("--size", type=int, default=400, help="width = height in pixels "
                       "(default 400)")
+
+    exp = sub.add_parser("export", help="one agent's policy as a TorchScript file (no Ray "
+                         "needed to run it)")
+    exp.add_argument("checkpoint", help="a checkpoint_* folder, or a folder with checkpoints "
+                     "below it (the newest)")
+    exp.add_argument("--agent", required=True, help="the agent id, e.g. agent_0")
+    exp.add_argument("--out", help="the .pt file to write (default <agent>.pt)")
 
     plot = sub.add_parser("plot", help="learning-curve PNGs from runs' progress.csv")
     plot.add_argument("runs", nargs="+", help="trial or experiment folders (searched for "
@@ -195,6 +203,20 @@ def _render(args: argparse.Namespace, prog: str) -> int:
     return 0
 
 
+def _export(args: argparse.Namespace, prog: str) -> int:
+    from rllib_cohet.evaluate import find_checkpoint
+    from rllib_cohet.export import check_request, export_agent
+
+    out = args.out or f"{args.agent}.pt"
+    check_request(find_checkpoint(args.checkpoint), args.agent, out)  # before RLlib loads
+    done = export_agent(args.checkpoint, args.agent, out)
+    m = done.meta
+    print(f"wrote {done.path}: {done.agent} of {m['checkpoint']}, obs [B, {m['obs_size']}], "
+          f"message z [B, {m['z_dim']}], action [B, {m['action_dim']}], comm_radius "
+          f"{m['comm_radius']:g}", flush=True)
+    return 0
+
+
 def _plot(args: argparse.Namespace, prog: str) -> int:
     from rllib_cohet.plots import plot_learning_curves
     from rllib_cohet.runs import ENV_STEPS, ITERATION, find_runs
@@ -215,7 +237,8 @@ def _plot(args: argparse.Namespace, prog: str) -> int:
     return 0
 
 
-COMMANDS = {"train": _train, "evaluate": _evaluate, "render": _render, "plot": _plot}
+COMMANDS = {"train": _train, "evaluate": _evaluate, "render": _render, "export": _export,
+            "plot": _plot}
 
 
 if __name__ == "__main__":
