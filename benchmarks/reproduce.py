@@ -16,7 +16,8 @@ writes ``<results>/table1/<scenario>_<variant>/<trial>/progress.csv``.
 
 Outputs (``--docs``, default ``docs/reproduce``): ``tables.md`` (Table 1: final extrinsic
 return, team sum and per-agent mean, mean +- std over seeds; Table 2: mean intrinsic reward
-per agent, CoHet_team vs CoHet_self, |difference|; Table 3: CoHet_team on navigation with
+per agent-step, CoHet_team vs CoHet_self: the term added to the reward (comparable to the
+paper's Table 2), |difference|, and the raw r_int; Table 3: CoHet_team on navigation with
 1..16 agents) and PNGs: ``<scenario>_team_return.png`` (all variants, mean +- std over
 seeds) and the Figure-4 pair ``figure4_dynamics_loss.png`` / ``figure4_intrinsic_reward.png``
 (joint passage). A *final* value is the mean over the last three iterations that have one.
@@ -48,6 +49,7 @@ from rllib_cohet.runs import (  # noqa: E402
     AGENT_RETURN,
     DYNAMICS_LOSS,
     INTRINSIC_REWARD,
+    INTRINSIC_REWARD_ADDED,
     ITERATION,
     TEAM_RETURN,
     Run,
@@ -216,6 +218,48 @@ def _variant_runs(runs: list[Run], scenario: str, variant: str) -> list[Run]:
     return [r for r in runs if r.scenario.endswith(scenario) and r.variant == variant]
 
 
+#: What the paper's Table 2 is comparable to (the caption under our Table 2).
+TABLE2_NOTE = (
+    "Per agent-step, final. *added* is the term that was added to the reward (beta x r_int "
+    "with `cohet.beta_mode: plain`, the percent-scaled r_int with `percent`); *raw* is r_int "
+    "itself (Eq. 6, or its self variant), which does not depend on beta or the mode. The "
+    "paper's Table 2 is comparable to the *added* columns: the authors' public code logs the "
+    "episode mean of the scaled term, with beta 20 in percent mode (so 'added' is at most 20% "
+    "of the largest |r_ext| of the agent's episode). Numbers from runs with another beta or "
+    "mode differ from the paper's by that choice alone. |difference| is between the two "
+    "*added* means."
+)
+
+
+def _settings(runs: list[Run]) -> str:
+    """The distinct ``beta`` / ``beta_mode`` of CoHet runs, e.g. ``beta 0.05 plain``."""
+    found = sorted({(float(r.cohet.get("beta", math.nan)), str(r.cohet.get("beta_mode", "plain")))
+                    for r in runs if r.variant.startswith("cohet") and r.cohet})
+    return ", ".join(f"beta {b:g} {m}" for b, m in found) or "unknown"
+
+
+def table2(args: argparse.Namespace, t1: list[Run], iters: int) -> list[str]:
+    """Table 2's lines: added and raw r_int of CoHet_team and CoHet_self per scenario."""
+    variants = ("cohet_team", "cohet_self")
+    lines = ["", "## Table 2: mean intrinsic reward per agent (final)", "", TABLE2_NOTE,
+             f"These runs: {_settings(t1)}.", "",
+             "| scenario | cohet_team added | cohet_self added | abs. difference (added) | "
+             "cohet_team raw r_int | cohet_self raw r_int |", "|---|---|---|---|---|---|"]
+    for s in args.scenarios:
+        done = {v: [r for r in _variant_runs(t1, s, v) if r.iterations >= iters]
+                for v in variants}
+        added = {v: [r.final(INTRINSIC_REWARD_ADDED) for r in done[v]] for v in variants}
+        raw = {v: [r.final(INTRINSIC_REWARD) for r in done[v]] for v in variants}
+        finite = {v: [y for y in x if y == y] for v, x in added.items()}
+        means = {v: statistics.mean(x) for v, x in finite.items() if x}
+        diff = (f"{abs(means['cohet_team'] - means['cohet_self']):.4f}"
+                if len(means) == 2 else "n/a")
+        cells = [*(_mean_std(added[v], args.seeds) for v in variants), diff,
+                 *(_mean_std(raw[v], args.seeds) for v in variants)]
+        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def report(args: argparse.Namespace, jobs: list[Job]) -> Path:
     """Writes tables.md and the PNGs from the trials on disk; returns tables.md's path."""
     from rllib_cohet.plots import plot_metric
@@ -271,21 +315,12 @@ def report(args: argparse.Namespace, jobs: list[Job]) -> Path:
                      f"{yes[means['cohet_team'] > means['hetgppo']]} | "
                      f"{yes[means['cohet_self'] > means['hetgppo']]} | "
                      f"{max(means, key=means.get)} |")
-    lines += ["", "## Table 2: mean intrinsic reward per agent (final)", "",
-              "| scenario | cohet_team | cohet_self | abs. difference |", "|---|---|---|---|"]
-    for s in args.scenarios:
-        vals = {v: [r.final(INTRINSIC_REWARD) for r in _variant_runs(t1, s, v)
-                    if r.iterations >= iters] for v in ("cohet_team", "cohet_self")}
-        means = {v: statistics.mean(x) for v, x in vals.items() if x}
-        diff = (f"{abs(means['cohet_team'] - means['cohet_self']):.4f}"
-                if len(means) == 2 else "n/a")
-        team, own = (_mean_std(vals[v], args.seeds) for v in ("cohet_team", "cohet_self"))
-        lines.append(f"| {s} | {team} | {own} | {diff} |")
+    lines += table2(args, t1, iters)
     iters3 = math.ceil(args.table3_steps / args.batch)
     if iters3:
         lines += ["", f"## Table 3: CoHet_team on navigation, 1-16 agents ({iters3} iterations "
                   f"x {args.batch} = {iters3 * args.batch:,} env steps per run)", "",
-                  "| agents | team return | agent return | mean r_int |", "|---|---|---|---|"]
+                  "| agents | team return | agent return | mean raw r_int |", "|---|---|---|---|"]
     for n in args.table3_agents if iters3 else ():
         rs = [r for r in t3 if r.n_agents == n and r.iterations >= iters3]
         cells = [_mean_std([r.final(m) for r in rs], args.seeds)

@@ -25,6 +25,7 @@ iteration (``train_batch_size``), minibatch 4096 and 40-45 epochs.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -38,9 +39,10 @@ from ray.rllib.env.multi_agent_env_runner import MultiAgentEnvRunner
 
 from rllib_cohet.envs.episode_callbacks import import_callbacks
 from rllib_cohet.envs.scenarios import check_scenario_kwargs, num_agents
-from rllib_cohet.envs.vmas_batch import VmasConfig, agent_ids
+from rllib_cohet.envs.vmas_batch import VmasBatch, VmasConfig, agent_ids
 from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
 from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
+from rllib_cohet.intrinsic import BETA_MODES
 from rllib_cohet.learners.cohet_learner import COHET_LEARNERS
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID, CoHetDynamicsModule
@@ -87,14 +89,22 @@ VARIANTS: tuple[str, ...] = (*POLICIES, *INTRINSIC)
 #: reference code); comm_radius None = the GNN's; the dynamics models' learning rate (1e-3)
 #: and hidden size (128), both from the reference code; dynamics_epochs, the dynamics models'
 #: passes over each update's data (our choice: 1; None = PPO's num_epochs, which made a
-#: 4-agent iteration about 20% slower; the paper only says "continually trained").
+#: 4-agent iteration about 20% slower; the paper only says "continually trained");
+#: beta_mode "plain" (r_ext + beta * r_int, the paper's Algorithm 1) or "percent" (the
+#: authors' code: r_int rescaled per episode fragment and agent so that its largest magnitude
+#: is beta percent of the largest |r_ext|, :func:`rllib_cohet.intrinsic.percent_scaled`);
+#: dynamics_loss_dims None (the dynamics models' MSE over every scenario-observation dim) or
+#: [start, stop) (only those dims, as the authors' navigation and reverse transport scripts
+#: with [0, 6]; r_int still compares the whole observation).
 COHET_DEFAULTS: dict[str, Any] = {
     "beta": 0.05,
+    "beta_mode": "plain",
     "error": "l2",
     "comm_radius": None,
     "dynamics_lr": 1e-3,
     "dynamics_hidden": 128,
     "dynamics_epochs": 1,
+    "dynamics_loss_dims": None,
 }
 
 #: Communication radius of the GNN (and of CoHet's neighbourhoods) per scenario. Our choice:
@@ -228,11 +238,12 @@ def build_ppo_config(
     training = {**PPO_DEFAULTS, **(training or {})}
     learner = parts.learner
     if variant in INTRINSIC:
-        settings = _cohet_settings(cohet, variant, radius)
+        settings = _cohet_settings(cohet, variant, radius, vmas_config)
         module_specs[DYNAMICS_MODULE_ID] = RLModuleSpec(
             module_class=CoHetDynamicsModule,
             learner_only=True,
-            model_config={"agent_ids": ids, "hidden": settings["dynamics_hidden"]},
+            model_config={"agent_ids": ids, "hidden": settings["dynamics_hidden"],
+                          "loss_dims": settings["dynamics_loss_dims"]},
         )
         training["learner_config_dict"] = {"cohet": settings}
         learner = COHET_LEARNERS[learner]
@@ -269,14 +280,22 @@ def build_ppo_config(
     return config.callbacks(callbacks) if callbacks is not None else config
 
 
-def _cohet_settings(cohet: dict[str, Any] | None, variant: str, radius: float) -> dict[str, Any]:
-    """Validated CoHet settings: :data:`COHET_DEFAULTS` with ``cohet`` overrides."""
+def _cohet_settings(cohet: dict[str, Any] | None, variant: str, radius: float,
+                    vmas_config: VmasConfig) -> dict[str, Any]:
+    """Validated CoHet settings: :data:`COHET_DEFAULTS` with ``cohet`` overrides.
+
+    A ``dynamics_loss_dims`` slice is checked against the scenario observation's size, read
+    from a one-sub-env VMAS instance on the CPU (built only when a slice is given).
+    """
     unknown = sorted(set(cohet or {}) - set(COHET_DEFAULTS))
     if unknown:
         raise ValueError(f"Unknown cohet settings {unknown}; valid: {sorted(COHET_DEFAULTS)}.")
     settings = {**COHET_DEFAULTS, **(cohet or {}), "variant": INTRINSIC[variant]}
     if not settings["beta"] >= 0:
         raise ValueError(f"cohet beta must be >= 0, got {settings['beta']!r}.")
+    if settings["beta_mode"] not in BETA_MODES:
+        raise ValueError(f"cohet beta_mode must be one of {list(BETA_MODES)}, got "
+                         f"{settings['beta_mode']!r}.")
     if settings["error"] not in ("l2", "mse"):
         raise ValueError(f"cohet error must be 'l2' or 'mse', got {settings['error']!r}.")
     if settings["comm_radius"] is None:
@@ -288,7 +307,28 @@ def _cohet_settings(cohet: dict[str, Any] | None, variant: str, radius: float) -
         raise ValueError(f"cohet dynamics_epochs must be an int >= 1 or None, got {epochs!r}.")
     if not settings["dynamics_lr"] > 0:
         raise ValueError(f"cohet dynamics_lr must be > 0, got {settings['dynamics_lr']!r}.")
+    if settings["dynamics_loss_dims"] is not None:
+        settings["dynamics_loss_dims"] = _check_loss_dims(settings["dynamics_loss_dims"],
+                                                          vmas_config)
     return settings
+
+
+def _check_loss_dims(dims: Any, vmas_config: VmasConfig) -> list[int]:
+    """``[start, stop)`` with ``0 <= start < stop <= D`` (the scenario observation's size)."""
+    is_int = [isinstance(d, int) and not isinstance(d, bool) for d in
+              (dims if isinstance(dims, list | tuple) else ())]
+    if len(is_int) != 2 or not all(is_int):
+        raise ValueError(f"cohet dynamics_loss_dims must be null or a [start, stop) pair of "
+                         f"integers, got {dims!r}.")
+    cpu = dataclasses.replace(vmas_config, device="cpu", seed=0)
+    obs_dim = VmasBatch(cpu, num_envs=1).layout.obs_dim
+    start, stop = dims
+    if not 0 <= start < stop <= obs_dim:
+        raise ValueError(
+            f"cohet dynamics_loss_dims {list(dims)} is outside the {vmas_config.scenario} "
+            f"observation ({obs_dim} dims); give [start, stop) with 0 <= start < stop <= "
+            f"{obs_dim}.")
+    return [start, stop]
 
 
 def _agent_is_module(agent_id: str, *args: Any, **kwargs: Any) -> str:

@@ -22,9 +22,20 @@ Choices where the paper and the authors' public reference code differ, or both a
 - No neighbours. ``N_i`` empty gives ``r_int_i = 0`` exactly in the team variant (as in the
   reference code). Predictions by agents outside ``N_i`` are masked out (selected away, not
   multiplied by 0), so they may hold anything, NaN included.
+
+How ``r_int`` enters the reward (``beta_mode``, :data:`BETA_MODES`):
+
+- ``"plain"``: ``r_total = r_ext + beta * r_int`` (the paper's Algorithm 1; the default).
+- ``"percent"``: ``r_total = r_ext + percent_scaled(r_int, r_ext, ...)``
+  (:func:`percent_scaled`): per episode fragment and agent, ``r_int`` is rescaled so that
+  its largest magnitude is ``beta`` percent of the largest extrinsic reward magnitude. This
+  is what the authors' public code does (its "percent" mode, with beta 20); the paper's
+  equations do not describe it.
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 
@@ -35,6 +46,8 @@ DIST_EPS = 1e-6
 
 VARIANTS = ("team", "self")
 ERRORS = ("l2", "mse")
+#: How beta weights r_int: ``"plain"`` (beta * r_int) or ``"percent"`` (:func:`percent_scaled`).
+BETA_MODES = ("plain", "percent")
 
 
 def _check_radius(comm_radius: float) -> None:
@@ -155,3 +168,66 @@ def intrinsic_reward(
     w = neighbour_weights(pos, N_i).to(err.dtype)  # Eqs. 3-4, distances at time t
     r_int = (-w * err).where(N_i, 0.0).sum(dim=-1)  # Eq. 6; non-neighbours masked out
     return r_int
+
+
+def percent_scaled(
+    r_int: torch.Tensor, r_ext: torch.Tensor, segment: torch.Tensor, beta: float
+) -> torch.Tensor:
+    """``r_int`` rescaled to ``beta`` percent of the extrinsic reward scale, per segment and agent.
+
+    For every segment ``s`` (rows ``b`` with ``segment[b] == s``, one episode fragment) and
+    agent ``i``, with ``M_ext = max_{b in s} |r_ext[b, i]|`` and
+    ``M_int = max_{b in s} |r_int[b, i]|``::
+
+        result[b, i] = r_int[b, i] * (beta / 100) * M_ext / M_int     if M_ext > 0 and M_int > 0
+        result[b, i] = 0                                               otherwise
+
+    so ``max_{b in s} |result[b, i]| = (beta / 100) * M_ext``: the intrinsic term is at most
+    ``beta`` percent of the largest extrinsic reward of the same agent in the same fragment,
+    and its sign and shape over time are r_int's. This is the authors' code's "percent" mode
+    (beta 20 in 5 of their 6 scenarios), not an equation of the paper, whose Algorithm 1 adds
+    ``beta * r_int`` (``beta_mode="plain"``). Computed as ``(r_int / M_int) * (beta / 100 *
+    M_ext)`` so that no intermediate overflows (``|r_int / M_int| <= 1``): the result is
+    finite for finite inputs. Rows that must not count (PPO's bootstrap rows) should be 0 in
+    both inputs; a zero row never changes a maximum and stays 0.
+
+    Args:
+        r_int: Intrinsic rewards, ``[B, n]`` float.
+        r_ext: Extrinsic rewards, ``[B, n]`` float.
+        segment: ``[B]`` integer; rows with the same value form one segment (any values, in
+            any order).
+        beta: The percentage, >= 0 and finite.
+
+    Returns:
+        ``[B, n]`` in ``r_int``'s dtype.
+
+    Raises:
+        ValueError: Shapes that disagree (naming them), a non-integer ``segment``, or a
+            negative or non-finite ``beta``.
+    """
+    if (
+        r_int.ndim != 2
+        or r_ext.shape != r_int.shape
+        or segment.shape != r_int.shape[:1]
+    ):
+        raise ValueError(
+            "percent_scaled expects r_int [B, n], r_ext [B, n] and segment [B]; got r_int "
+            f"{tuple(r_int.shape)}, r_ext {tuple(r_ext.shape)}, segment {tuple(segment.shape)}"
+        )
+    if segment.dtype.is_floating_point or segment.dtype.is_complex or segment.dtype == torch.bool:
+        raise ValueError(f"segment must be an integer tensor, got {segment.dtype}")
+    if not (beta >= 0 and math.isfinite(beta)):
+        raise ValueError(f"beta must be a finite number >= 0, got {beta!r}")
+    if r_int.shape[0] == 0:
+        return r_int.clone()
+    dtype = torch.promote_types(torch.promote_types(r_int.dtype, r_ext.dtype), torch.float32)
+    a_int, a_ext = r_int.to(dtype), r_ext.to(dtype)
+    _, seg = torch.unique(segment, return_inverse=True)  # dense ids 0 .. S-1
+    rows = seg.unsqueeze(-1).expand_as(a_int)  # [B, n]
+    zeros = a_int.new_zeros(int(seg.max()) + 1, a_int.shape[1])  # [S, n]
+    m_int = zeros.scatter_reduce(0, rows, a_int.abs(), "amax")  # M_int per (segment, agent)
+    m_ext = zeros.scatter_reduce(0, rows, a_ext.abs(), "amax")  # M_ext
+    ok = (m_int > 0) & (m_ext > 0)
+    unit = a_int / torch.where(ok, m_int, 1.0)[seg]  # |unit| <= 1
+    scaled = unit * (beta / 100.0 * m_ext)[seg]
+    return torch.where(ok[seg], scaled, 0.0).to(r_int.dtype)

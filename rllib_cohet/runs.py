@@ -14,7 +14,11 @@ The metrics this package logs (README "Metrics"):
 
 - ``env_runners/team_episode_return_mean``: extrinsic episode return summed over agents;
 - ``env_runners/agent_mean_episode_return_mean``: the same divided by the number of agents;
-- ``learners/<agent>/intrinsic_reward_mean``: mean r_int per step (CoHet variants);
+- ``learners/<agent>/intrinsic_reward_mean``: mean raw r_int per step (CoHet variants; also
+  logged as ``intrinsic_reward_raw_mean``);
+- ``learners/<agent>/intrinsic_reward_added_mean``: mean per step of the term added to the
+  reward (beta * r_int, or the percent-scaled r_int); runs from before that name have it as
+  ``weighted_intrinsic_reward_mean``, which is read instead;
 - ``learners/<agent>/dynamics_loss``: the dynamics model f_i's loss (CoHet variants).
 """
 
@@ -35,8 +39,12 @@ AGENT_RETURN = "env_runners/agent_mean_episode_return_mean"
 ENV_STEPS = "num_env_steps_sampled_lifetime"
 ITERATION = "training_iteration"
 #: Per-agent learner metrics, averaged over agents by :meth:`Run.agent_mean`.
-INTRINSIC_REWARD = "intrinsic_reward_mean"
+INTRINSIC_REWARD = "intrinsic_reward_mean"  # raw r_int
+INTRINSIC_REWARD_ADDED = "intrinsic_reward_added_mean"  # the term added to the reward
 DYNAMICS_LOSS = "dynamics_loss"
+AGENT_METRICS = (INTRINSIC_REWARD, INTRINSIC_REWARD_ADDED, DYNAMICS_LOSS)
+#: Older names of per-agent metrics, read where a run lacks the current name.
+EARLIER_NAMES = {INTRINSIC_REWARD_ADDED: "weighted_intrinsic_reward_mean"}
 
 
 @dataclass
@@ -50,6 +58,7 @@ class Run:
         variant: hetgppo | ippo | cohet_team | cohet_self (``learner_config_dict``).
         seed: ``config.seed`` (``None`` if unset).
         n_agents: Number of agent policies.
+        cohet: The CoHet settings (``learner_config_dict["cohet"]``; empty for HetGPPO/IPPO).
         columns: ``{metric name: values per iteration}`` (NaN where a row has none).
     """
 
@@ -60,6 +69,7 @@ class Run:
     seed: int | None
     n_agents: int
     columns: dict[str, np.ndarray] = field(repr=False)
+    cohet: dict = field(default_factory=dict)
 
     @property
     def label(self) -> str:
@@ -73,12 +83,15 @@ class Run:
         return 0 if it is None or len(it) == 0 else int(np.nanmax(it))
 
     def metric(self, name: str) -> np.ndarray:
-        """A column by name; an agent-mean for :data:`INTRINSIC_REWARD` / :data:`DYNAMICS_LOSS`.
+        """A column by name; an agent-mean for the names in :data:`AGENT_METRICS`.
 
         Missing metrics are all NaN (e.g. the intrinsic reward of a HetGPPO run).
         """
-        if name in (INTRINSIC_REWARD, DYNAMICS_LOSS):
-            return self.agent_mean(name)
+        if name in AGENT_METRICS:
+            values = self.agent_mean(name)
+            if name in EARLIER_NAMES and np.isnan(values).all():
+                values = self.agent_mean(EARLIER_NAMES[name])
+            return values
         return self.columns.get(name, np.full(self.rows, math.nan))
 
     @property
@@ -145,7 +158,8 @@ def _columns_from_progress_csv(path: Path) -> dict[str, np.ndarray]:
 def run_from_record(path: str | Path, columns: dict[str, np.ndarray], params: dict) -> Run:
     """A :class:`Run` from its columns and its config dict (``params.json``)."""
     path = Path(path)
-    run_info = (params.get("learner_config_dict") or {}).get("rllib_cohet", {})
+    learner_config = params.get("learner_config_dict") or {}
+    run_info = learner_config.get("rllib_cohet", {})
     return Run(
         path=path,
         experiment=path.parent.name,
@@ -154,6 +168,7 @@ def run_from_record(path: str | Path, columns: dict[str, np.ndarray], params: di
         seed=params.get("seed"),
         n_agents=len(params.get("policies") or {}),
         columns=columns,
+        cohet=dict(learner_config.get("cohet") or {}),
     )
 
 

@@ -176,3 +176,125 @@ def test_predicting_only_neighbour_pairs_equals_all_pairs_where_it_is_read():
     assert torch.equal(sparse[~pairs], torch.zeros_like(sparse[~pairs]))
     # predictions[b, j, i] = f_j(o_i, a_i): predictor j's own MLP on target i's input
     torch.testing.assert_close(full[2, 1, 0], module.f[1](x[2, 0]))
+
+
+# ---------------------------------------------------------------- beta_mode and loss dims
+
+
+def _fragments(episodes, aid="agent_0"):
+    """Expected segment id per train-batch row: each chunk's steps plus its bootstrap step."""
+    lengths = [len(e.agent_episodes[aid]) + 1 for e in episodes]
+    return torch.repeat_interleave(torch.arange(len(lengths)), torch.tensor(lengths))
+
+
+def test_rows_follow_the_episodes_and_fragment_ids_find_them(ray_session):
+    from rllib_cohet.connectors.cohet_intrinsic_reward import fragment_ids
+
+    algo = _algo("hetgppo")
+    # 450 steps over 30 sub-envs of 10-step episodes: finished episodes and open chunks
+    episodes = algo.env_runner.sample(num_timesteps=450, explore=True)
+    assert {len(e) for e in episodes} == {5, 10}
+    copies = copy.deepcopy(episodes)
+    learner = algo.learner_group._learner
+    batch = learner._learner_connector(rl_module=learner.module, batch={}, episodes=copies,
+                                       shared_data={}, metrics=None)
+    algo.stop()
+    expected = _fragments(episodes)
+    for aid in ("agent_0", "agent_3"):
+        b = batch[aid]
+        assert torch.equal(fragment_ids(copies, aid, b[Columns.LOSS_MASK]), expected)
+        # row order: segment e holds episode e's rewards, then its bootstrap row
+        for e, episode in enumerate(episodes):
+            rows = b[Columns.REWARDS][expected == e].numpy()
+            np.testing.assert_array_equal(rows[:-1], episode.agent_episodes[aid].get_rewards())
+            assert not bool(b[Columns.LOSS_MASK][expected == e][-1])
+    with pytest.raises(RuntimeError, match="bootstrap rows"):
+        fragment_ids(copies, "agent_0", batch["agent_0"][Columns.LOSS_MASK].roll(1))
+
+
+def test_percent_mode_caps_each_fragment_at_beta_percent_of_its_largest_r_ext(ray_session):
+    plain = _algo("hetgppo")
+    pct = _algo("cohet_team", beta=20.0, beta_mode="percent")
+    pct.learner_group._learner.module.set_state(plain.learner_group._learner.module.get_state())
+    episodes = plain.env_runner.sample(num_timesteps=450, explore=True)
+    ref, out = _learner_batch(plain, episodes), _learner_batch(pct, episodes)
+    segment = _fragments(episodes)
+    checked = 0
+    for aid in ("agent_0", "agent_1", "agent_2", "agent_3"):
+        r_ext = ref[aid][Columns.REWARDS]
+        added = out[aid][Columns.REWARDS] - r_ext
+        real = ref[aid][Columns.LOSS_MASK].bool()
+        assert torch.equal(added[~real], torch.zeros_like(added[~real]))
+        assert (added[real] <= 0).all() and (added[real] < 0).any()
+        for s in range(len(episodes)):
+            rows = segment == s
+            m_ext, m_added = r_ext[rows].abs().max(), added[rows].abs().max()
+            if m_added > 0:  # an agent without neighbours all fragment long gets 0
+                assert float(m_added) == pytest.approx(0.2 * float(m_ext), rel=1e-4, abs=1e-7)
+                checked += 1
+    assert checked > 50
+    for a in (plain, pct):
+        a.stop()
+
+
+def test_percent_metrics_log_raw_and_added_terms(ray_session):
+    algo = _algo("cohet_team", beta=20.0, beta_mode="percent")
+    learner = algo.train()["learners"]["agent_0"]
+    algo.stop()
+    raw, added = learner["intrinsic_reward_raw_mean"], learner["intrinsic_reward_added_mean"]
+    assert raw < 0 and added < 0 and added != pytest.approx(20.0 * raw)
+    assert learner["intrinsic_reward_mean"] == raw
+    assert learner["weighted_intrinsic_reward_mean"] == added
+    assert np.isfinite(learner["extrinsic_reward_mean"])
+
+
+def test_dynamics_loss_dims_restrict_the_loss_not_the_reward(ray_session):
+    import gymnasium as gym
+    from ray.rllib.utils.metrics.metrics_logger import MetricsLogger
+
+    from rllib_cohet.rl_modules.dynamics_module import (
+        DYN_INPUT,
+        DYN_PRED,
+        DYN_TARGET,
+        CoHetDynamicsModule,
+    )
+
+    torch.manual_seed(0)
+    module = CoHetDynamicsModule(
+        observation_space=gym.spaces.Box(-1, 1, (14,)), action_space=gym.spaces.Box(-1, 1, (2,)),
+        model_config={"agent_ids": ["agent_0", "agent_1"], "loss_dims": [0, 6]},
+    )
+    batch = {DYN_INPUT: torch.randn(5, 2, 12), DYN_TARGET: torch.randn(5, 2, 10),
+             Columns.LOSS_MASK: torch.tensor([True, True, False, True, True])}
+    pred = module.forward_train(batch)[DYN_PRED].detach().requires_grad_()
+    learner = type("L", (), {"metrics": MetricsLogger()})()
+    loss = module.compute_self_supervised_loss(
+        learner=learner, module_id=DYNAMICS_MODULE_ID, config=None, batch=batch,
+        fwd_out={DYN_PRED: pred})
+    (grad,) = torch.autograd.grad(loss, pred)
+    assert torch.equal(grad[..., 6:], torch.zeros_like(grad[..., 6:]))
+    assert (grad[[0, 1, 3, 4], :, :6] != 0).all() and (grad[2] == 0).all()
+    by_hand = (pred - batch[DYN_TARGET])[[0, 1, 3, 4], :, :6].square().mean(dim=(0, 2)).sum()
+    torch.testing.assert_close(loss, by_hand)
+    # the reward still compares all dims: same models, same r_int with and without the slice
+    full = _algo("cohet_team", beta=5.0)
+    sliced = _algo("cohet_team", beta=5.0, dynamics_loss_dims=[0, 6])
+    sliced.learner_group._learner.module.set_state(full.learner_group._learner.module.get_state())
+    episodes = full.env_runner.sample(num_timesteps=300, explore=True)
+    a, b = _learner_batch(full, episodes), _learner_batch(sliced, episodes)
+    assert torch.equal(a["agent_1"][Columns.REWARDS], b["agent_1"][Columns.REWARDS])
+    assert sliced.learner_group._learner.module[DYNAMICS_MODULE_ID].loss_dims == slice(0, 6)
+    for algo in (full, sliced):
+        algo.stop()
+
+
+def test_bad_beta_mode_and_loss_dims_are_clear_errors():
+    with pytest.raises(ValueError, match=r"beta_mode must be one of \['plain', 'percent'\]"):
+        build_ppo_config("navigation", "cohet_team", cohet={"beta_mode": "pct"})
+    with pytest.raises(ValueError, match="beta must be >= 0"):
+        build_ppo_config("navigation", "cohet_team", cohet={"beta_mode": "percent", "beta": -20})
+    outside = r"dynamics_loss_dims \[0, 99\] is outside the navigation observation \(18 dims\)"
+    with pytest.raises(ValueError, match=outside):
+        build_ppo_config("navigation", "cohet_team", cohet={"dynamics_loss_dims": [0, 99]})
+    with pytest.raises(ValueError, match=r"\[start, stop\) pair of integers, got \[6\]"):
+        build_ppo_config("navigation", "cohet_team", cohet={"dynamics_loss_dims": [6]})

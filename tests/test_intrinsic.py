@@ -7,7 +7,13 @@ import re
 import pytest
 import torch
 
-from rllib_cohet.intrinsic import DIST_EPS, intrinsic_reward, neighbour_mask, neighbour_weights
+from rllib_cohet.intrinsic import (
+    DIST_EPS,
+    intrinsic_reward,
+    neighbour_mask,
+    neighbour_weights,
+    percent_scaled,
+)
 
 # Three agents on a line. At t:   agent 0 at x=0, agent 1 at x=1, agent 2 at x=-2,
 #   distances d01 = 1, d02 = 2, d12 = 3 (all within radius 3.5).
@@ -236,3 +242,70 @@ def test_non_positive_radius_raises(radius: float) -> None:
         intrinsic_reward(NEXT_OBS, PRED, POS, NEXT_POS, comm_radius=radius, variant="self")
     with pytest.raises(ValueError, match="comm_radius"):
         neighbour_mask(POS, radius)
+
+
+# ---------------------------------------------------------------- percent mode
+# Two segments (ids 7 and 3, rows interleaved to show order does not matter), two agents.
+# Segment 7 = rows 0, 2; segment 3 = rows 1, 3, 4.
+#   agent 0, seg 7: M_int = 3, M_ext = 5 (a negative r_ext) -> factor 0.2 * 5 / 3 = 1/3.
+#   agent 0, seg 3: M_int = 2, M_ext = 0.2 -> factor 0.2 * 0.2 / 2 = 0.02.
+#   agent 1, seg 7: r_ext all 0 -> result 0.
+#   agent 1, seg 3: r_int all 0 -> result 0 (no 0/0).
+PCT_SEGMENT = torch.tensor([7, 3, 7, 3, 3])
+PCT_R_INT = torch.tensor([[-1.0, -2.0], [-0.5, 0.0], [-3.0, -1.0], [-2.0, 0.0], [0.0, 0.0]])
+PCT_R_EXT = torch.tensor([[1.0, 0.0], [0.1, 1.0], [-5.0, 0.0], [0.2, -3.0], [-0.05, 2.0]])
+PCT_EXPECTED = torch.tensor(
+    [[-1.0 / 3, 0.0], [-0.01, 0.0], [-1.0, 0.0], [-0.04, 0.0], [0.0, 0.0]])
+
+
+def test_percent_scaled_per_segment_and_agent_by_hand() -> None:
+    out = percent_scaled(PCT_R_INT, PCT_R_EXT, PCT_SEGMENT, beta=20.0)
+    assert out.shape == (5, 2) and out.dtype == torch.float32
+    torch.testing.assert_close(out, PCT_EXPECTED, rtol=1e-6, atol=0.0)
+    # the defining property: max |result| = beta / 100 * max |r_ext| where r_int is nonzero
+    assert out[[0, 2], 0].abs().max() == pytest.approx(0.2 * 5.0, rel=1e-7)
+    assert out[[1, 3, 4], 0].abs().max() == pytest.approx(0.2 * 0.2, rel=1e-7)
+
+
+def test_percent_scaled_beta_zero_and_scaling_in_beta() -> None:
+    assert torch.equal(percent_scaled(PCT_R_INT, PCT_R_EXT, PCT_SEGMENT, 0.0),
+                       torch.zeros(5, 2))
+    torch.testing.assert_close(percent_scaled(PCT_R_INT, PCT_R_EXT, PCT_SEGMENT, 100.0),
+                               5 * PCT_EXPECTED, rtol=1e-6, atol=0.0)
+
+
+def test_percent_scaled_one_segment_keeps_sign_and_shape_of_r_int() -> None:
+    r_int = torch.tensor([[-4.0], [2.0], [-1.0]])
+    r_ext = torch.tensor([[-10.0], [0.0], [3.0]])  # M_ext = 10 -> factor 0.5 * 10 / 4 = 1.25
+    out = percent_scaled(r_int, r_ext, torch.zeros(3, dtype=torch.long), beta=50.0)
+    torch.testing.assert_close(out, torch.tensor([[-5.0], [2.5], [-1.25]]))
+
+
+def test_percent_scaled_is_finite_for_tiny_r_int_and_empty_batches() -> None:
+    r_int = torch.tensor([[-1e-45, 0.0]])  # a subnormal: M_ext / M_int would overflow
+    r_ext = torch.tensor([[3.0e38, 1.0]])
+    out = percent_scaled(r_int, r_ext, torch.zeros(1, dtype=torch.long), beta=20.0)
+    assert torch.isfinite(out).all() and out[0, 0] == pytest.approx(-0.2 * 3.0e38, rel=1e-6)
+    empty = percent_scaled(torch.zeros(0, 3), torch.zeros(0, 3), torch.zeros(0, dtype=torch.long),
+                           20.0)
+    assert empty.shape == (0, 3)
+
+
+@pytest.mark.parametrize(("r_int", "r_ext", "segment", "message"), [
+    ((4, 2), (4, 3), (4,), "r_int (4, 2), r_ext (4, 3), segment (4,)"),
+    ((4, 2), (4, 2), (3,), "r_int (4, 2), r_ext (4, 2), segment (3,)"),
+    ((4,), (4,), (4,), "r_int (4,), r_ext (4,), segment (4,)"),
+])
+def test_percent_scaled_shape_mismatch_names_the_shapes(r_int, r_ext, segment, message) -> None:
+    with pytest.raises(ValueError, match=re.escape(message)):
+        percent_scaled(torch.zeros(r_int), torch.zeros(r_ext),
+                       torch.zeros(segment, dtype=torch.long), 20.0)
+
+
+def test_percent_scaled_rejects_bad_beta_and_float_segments() -> None:
+    args = (PCT_R_INT, PCT_R_EXT)
+    for beta in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError, match="beta must be a finite number >= 0"):
+            percent_scaled(*args, PCT_SEGMENT, beta)
+    with pytest.raises(ValueError, match="segment must be an integer tensor"):
+        percent_scaled(*args, PCT_SEGMENT.float(), 20.0)

@@ -84,7 +84,11 @@ def test_report_from_partial_results(reproduce, tmp_path):
     ordering = [line for line in text.splitlines() if "cohet_self > cohet_team" in line]
     assert ordering and "| yes | yes | cohet_self |" in ordering[0]
     assert "| navigation | (incomplete) |" in text
-    # Table 2: team r_int finals (-0.5 - 0.2) / 2, (-0.5 - 0.3) / 2 -> -0.375 +- 0.035.
+    # Table 2: team r_int finals (-0.5 - 0.2) / 2, (-0.5 - 0.3) / 2 -> -0.375 +- 0.035 raw;
+    # added = 0.05 x raw (plain mode, beta 0.05): -0.01875 +- 0.00177; |diff| 0.05 x 0.05.
     t2 = [line for line in text.splitlines() if line.startswith("| sampling | -")][0]
-    assert t2.startswith("| sampling | -0.375 ± 0.035 | -0.425 ± 0.035 | 0.0500 |")
+    assert t2 == ("| sampling | -0.019 ± 0.002 | -0.021 ± 0.002 | 0.0025 | -0.375 ± 0.035 | "
+                  "-0.425 ± 0.035 |")
+    assert "comparable to the *added* columns" in text
+    assert "These runs: beta 0.05 plain." in text
     assert (args.docs / "sampling_team_return.png").is_file()

@@ -21,6 +21,7 @@ from rllib_cohet.runs import (
     AGENT_RETURN,
     DYNAMICS_LOSS,
     INTRINSIC_REWARD,
+    INTRINSIC_REWARD_ADDED,
     TEAM_RETURN,
     find_runs,
     read_run,
@@ -47,6 +48,13 @@ def test_read_run_labels_and_final_values(tmp_path: Path):
     r_int = run.metric(INTRINSIC_REWARD)
     np.testing.assert_allclose(r_int, [-2.0, -0.5, NAN, -0.2, -0.3, -0.1, -0.2])
     assert run.final(INTRINSIC_REWARD) == pytest.approx((-0.3 - 0.1 - 0.2) / 3)
+    # The added term (here beta * r_int), and under its earlier name in an older run.
+    np.testing.assert_allclose(run.metric(INTRINSIC_REWARD_ADDED), 0.05 * r_int)
+    assert run.cohet == {"beta": 0.05, "beta_mode": "plain"}
+    old = read_run(write_trial(tmp_path / "exp" / "old", "cohet_team", 0, [1.0, 2.0],
+                               ([-1.0, -0.5], [-3.0, -0.5]),
+                               added_name="weighted_intrinsic_reward_mean"))
+    np.testing.assert_allclose(old.metric(INTRINSIC_REWARD_ADDED), [-0.1, -0.025])
     # Only agent_0 logs a dynamics loss here; __all_modules__ is not an agent.
     np.testing.assert_allclose(run.metric(DYNAMICS_LOSS), 1.0 / np.arange(1, 8))
     assert "config/lr" not in run.columns
@@ -148,6 +156,13 @@ def test_param_space_grids_beta_and_seeds():
     assert space["learner_config_dict"]["cohet"]["variant"] == "team"
     assert space["seed"] == {"grid_search": [7, 8, 9]}
     assert param_space(build_config(exp), exp, [0.1], seeds=1)["seed"] == 7
+    assert space["learner_config_dict"]["cohet"]["beta_mode"] == "plain"
+    pct = load_experiment(ROOT / "configs" / "smoke.yaml", ["cohet.beta_mode=percent",
+                                                            "cohet.dynamics_loss_dims=[0, 6]"])
+    cohet = param_space(build_config(pct), pct, [10.0, 20.0], seeds=1)["learner_config_dict"][
+        "cohet"]
+    assert (cohet["beta_mode"], cohet["dynamics_loss_dims"]) == ("percent", [0, 6])
+    assert cohet["beta"] == {"grid_search": [10.0, 20.0]}
     het = load_experiment(ROOT / "configs" / "sampling_hetgppo.yaml")
     with pytest.raises(ExperimentError, match="no beta to search"):
         param_space(build_config(het), het, [0.1], seeds=1)

@@ -198,10 +198,15 @@ PLUGIN_KEYS: dict[str, Spec] = {
     "policy": optional(TEXT),  # the policy under a cohet_* variant
     # CoHet settings (cohet_* variants only; defaults and ranges: COHET_DEFAULTS)
     "beta": number(),
+    "beta_mode": TEXT,  # plain | percent
     "error": TEXT,
     "dynamics_lr": number(),
     "dynamics_hidden": integer(1),
     "dynamics_epochs": optional(integer(1)),
+    # [start, stop) inside the scenario observation (checked against its size at build time)
+    "dynamics_loss_dims": optional(Spec(
+        "a [start, stop) pair of integers",
+        lambda v: isinstance(v, list) and len(v) == 2 and all(_is_int(d) for d in v))),
     # one communication radius: the GNN's and CoHet's neighbourhoods (DEFAULT_COMM_RADIUS)
     "comm_radius": optional(number()),
     # env_config (VmasConfig)
@@ -218,7 +223,8 @@ PLUGIN_KEYS: dict[str, Spec] = {
 }
 
 #: Plugin keys that ``build_ppo_config`` takes inside ``cohet=``.
-COHET_SETTING_KEYS = ("beta", "error", "dynamics_lr", "dynamics_hidden", "dynamics_epochs")
+COHET_SETTING_KEYS = ("beta", "beta_mode", "error", "dynamics_lr", "dynamics_hidden",
+                      "dynamics_epochs", "dynamics_loss_dims")
 #: Plugin keys that go to ``env_config``.
 ENV_CONFIG_KEYS = ("scenario_kwargs", "heterogeneity", "max_steps")
 

@@ -6,7 +6,8 @@ GAE), and gives the learner-only dynamics module its own optimizer and learning 
 combined with each policy learner below (the paper: CoHet works with any decentralised
 policy optimiser); settings come from ``config.learner_config_dict["cohet"]``:
 
-``beta`` (>= 0), ``variant`` ("team"/"self"), ``error`` ("l2"/"mse"), ``comm_radius``,
+``beta`` (>= 0), ``beta_mode`` ("plain"/"percent"), ``variant`` ("team"/"self"), ``error``
+("l2"/"mse"), ``comm_radius``,
 ``dynamics_lr`` (default 1e-3), ``dynamics_epochs`` (passes of the dynamics models over each
 update's data; ``None``: as many as PPO's ``num_epochs``).
 """
@@ -50,6 +51,7 @@ class CoHetLearnerMixin:
             CoHetIntrinsicReward(
                 agent_ids=sorted(agent_ids, key=agent_index),
                 beta=cohet["beta"],
+                beta_mode=cohet.get("beta_mode", "plain"),
                 variant=cohet["variant"],
                 error=cohet["error"],
                 comm_radius=cohet["comm_radius"],

@@ -4,7 +4,10 @@ Agent i's dynamics model predicts its next observation from its observation and 
 (Eq. 5 applies it to other agents' inputs): ``ô^t = f_i(o^t, a^t)``. Each f_i is a three-layer
 MLP with ReLU (paper Sec. 4.1; hidden size 128 as in the reference code) with its own
 parameters, trained on agent i's own transitions only with the mean squared error, its own
-optimizer and learning rate (``dynamics_lr``, default 1e-3).
+optimizer and learning rate (``dynamics_lr``, default 1e-3). The loss may be restricted to
+a slice ``[start, stop)`` of the observation dims (``loss_dims``; the authors' navigation and
+reverse transport scripts train on dims 0:6); the model still predicts every dim, and the
+intrinsic reward compares all of them.
 
 The module is ``learner_only``: EnvRunners never build it (agents act without it), but it is
 part of the Learner's MultiRLModule and so of every checkpoint. Its train batch is written by
@@ -29,13 +32,14 @@ DYN_INPUT = "dynamics_input"  # [B, n, D + A]: o_i^t || a_i^t for every agent i
 DYN_TARGET = "dynamics_target"  # [B, n, D]: o_i^{t+1}
 DYN_PRED = "dynamics_prediction"  # [B, n, D]: f_i(o_i^t, a_i^t)
 
-DYNAMICS_DEFAULTS: dict[str, Any] = {"hidden": 128}
+DYNAMICS_DEFAULTS: dict[str, Any] = {"hidden": 128, "loss_dims": None}
 
 
 class CoHetDynamicsModule(TorchRLModule, SelfSupervisedLossAPI):
     """``f_i`` for every agent i: ``[B, n, D + A] -> [B, n, D]`` (each agent on its own input).
 
-    ``model_config``: ``agent_ids`` (agent order) and ``hidden`` (default 128). Its
+    ``model_config``: ``agent_ids`` (agent order), ``hidden`` (default 128) and
+    ``loss_dims`` (``None``: the loss over all D dims; ``[start, stop)``: over those). Its
     observation and action spaces are one agent's (set by the CoHet learner from the agents'
     specs); D is the scenario observation's size (:class:`~rllib_cohet.envs.ObsLayout`).
     """
@@ -47,6 +51,8 @@ class CoHetDynamicsModule(TorchRLModule, SelfSupervisedLossAPI):
         self.obs_dim = ObsLayout.from_size(self.observation_space.shape[0]).obs_dim
         self.act_dim = self.action_space.shape[0]
         hidden = int(cfg["hidden"])
+        dims = cfg["loss_dims"]
+        self.loss_dims = slice(None) if dims is None else slice(int(dims[0]), int(dims[1]))
         # Linear(D+A, h) - ReLU - Linear(h, h) - ReLU - Linear(h, D), one per agent
         self.f = torch.nn.ModuleList(
             make_mlp(self.obs_dim + self.act_dim, (hidden, hidden), self.obs_dim, "relu")
@@ -98,9 +104,11 @@ class CoHetDynamicsModule(TorchRLModule, SelfSupervisedLossAPI):
     ) -> torch.Tensor:
         """Sum over agents of agent i's MSE on its own transitions (bootstrap rows masked).
 
+        The mean squared error runs over the ``loss_dims`` slice of the observation dims.
         Logs ``(agent_id, "dynamics_loss")`` per agent.
         """
-        err = (fwd_out[DYN_PRED] - batch[DYN_TARGET]).square().mean(dim=-1)  # [B, n]
+        diff = fwd_out[DYN_PRED] - batch[DYN_TARGET]  # [B, n, D]
+        err = diff[..., self.loss_dims].square().mean(dim=-1)  # [B, n]
         mask = batch[Columns.LOSS_MASK].float().unsqueeze(-1)  # [B, 1]
         per_agent = (err * mask).sum(dim=0) / mask.sum().clamp_min(1.0)  # [n]
         for k, aid in enumerate(self.agent_ids):
