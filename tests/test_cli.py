@@ -72,6 +72,7 @@ def test_tensorboard_events_hold_the_per_agent_cohet_metrics(smoke_run):
     tags = set(events.Tags()["scalars"])
     for k in range(4):
         for name in ("intrinsic_reward_mean", "weighted_intrinsic_reward_mean",
+                     "intrinsic_reward_raw_mean", "intrinsic_reward_added_mean",
                      "extrinsic_reward_mean", "dynamics_loss"):
             assert f"ray/tune/learners/agent_{k}/{name}" in tags
     (r_int,) = events.Scalars("ray/tune/learners/agent_0/intrinsic_reward_mean")
