@@ -10,12 +10,12 @@ import argparse
 import time
 
 from rllib_cohet.config import VARIANTS, build_ppo_config
-from rllib_cohet.envs.scenarios import SCENARIOS
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m rllib_cohet", description=__doc__)
-    parser.add_argument("--scenario", default="navigation", choices=sorted(SCENARIOS))
+    parser.add_argument("--scenario", default="navigation",
+                        help="a VMAS scenario name or package.module:ClassName")
     parser.add_argument("--variant", default="hetgppo", choices=sorted(VARIANTS))
     parser.add_argument("--policy", default=None, choices=["hetgppo", "ippo"],
                         help="policy under a cohet_* variant (default hetgppo)")

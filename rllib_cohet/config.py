@@ -25,7 +25,6 @@ iteration (``train_batch_size``), minibatch 4096 and 40-45 epochs.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -38,8 +37,9 @@ from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
 from ray.rllib.env.multi_agent_env_runner import MultiAgentEnvRunner
 
 from rllib_cohet.envs.episode_callbacks import import_callbacks
-from rllib_cohet.envs.scenarios import check_scenario_kwargs, num_agents
-from rllib_cohet.envs.vmas_batch import VmasBatch, VmasConfig, agent_ids
+from rllib_cohet.envs.scenario_probe import probe_scenario
+from rllib_cohet.envs.scenarios import check_scenario_kwargs
+from rllib_cohet.envs.vmas_batch import VmasConfig, agent_ids
 from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
 from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
 from rllib_cohet.intrinsic import BETA_MODES
@@ -107,9 +107,10 @@ COHET_DEFAULTS: dict[str, Any] = {
     "dynamics_loss_dims": None,
 }
 
-#: Communication radius of the GNN (and of CoHet's neighbourhoods) per scenario. Our choice:
-#: the paper gives none. VMAS worlds span about [-1, 1]^2; joint_passage's two agents are
-#: linked by a 0.5 rod, so a radius above that keeps them always in contact.
+#: Communication radius of the GNN (and of CoHet's neighbourhoods) per paper scenario. Our
+#: choice: the paper gives none. VMAS worlds span about [-1, 1]^2; joint_passage's two agents
+#: are linked by a 0.5 rod, so a radius above that keeps them always in contact. Any other
+#: scenario gets :data:`FALLBACK_COMM_RADIUS`; set ``comm_radius`` to suit its scale.
 DEFAULT_COMM_RADIUS: dict[str, float] = {
     "flocking": 0.45,
     "navigation": 0.45,
@@ -118,6 +119,7 @@ DEFAULT_COMM_RADIUS: dict[str, float] = {
     "joint_passage": 0.6,
     "mpe/simple_spread": 0.45,
 }
+FALLBACK_COMM_RADIUS = 0.45
 
 ENV_RUNNERS = {"batched": VmasEnvRunner, "stock": MultiAgentEnvRunner}
 
@@ -167,7 +169,10 @@ def build_ppo_config(
     """Builds the complete multi-agent ``PPOConfig`` for ``scenario`` and ``variant``.
 
     Args:
-        scenario: A VMAS scenario name (see :data:`rllib_cohet.envs.SCENARIOS`).
+        scenario: A VMAS scenario name (see :data:`rllib_cohet.envs.SCENARIOS`) or
+            ``package.module:ClassName`` (a user's BaseScenario). It is built once here (CPU,
+            one sub-env) for its agents, spaces and observation layout
+            (:func:`~rllib_cohet.envs.scenario_probe.probe_scenario`).
         variant: One of :data:`VARIANTS`: a policy ("hetgppo", "ippo") or a CoHet
             intrinsic reward ("cohet_team", "cohet_self") on top of ``policy``.
         env_config: Further :class:`~rllib_cohet.envs.VmasConfig` keys (``scenario_kwargs``,
@@ -211,18 +216,23 @@ def build_ppo_config(
         env_config["device"] = vmas_device
     vmas_config = VmasConfig.from_dict(env_config)
     check_scenario_kwargs(scenario, vmas_config.scenario_kwargs)
-    ids = agent_ids(num_agents(scenario, vmas_config.scenario_kwargs))
+    info = probe_scenario(vmas_config)
+    ids = agent_ids(info.n_agents)
     parts = POLICIES[policy]
     model_config = dict(model_config or {})
     if "comm_radius" in model_config:
         raise ValueError("Set the communication radius with comm_radius=, not in model_config.")
+    if "state_prefix" in model_config:
+        raise ValueError("model_config state_prefix is found from the scenario; remove it.")
     if parts.agent_module is HetGPPOAgentModule:
         unknown = sorted(set(model_config) - set(HETGPPO_DEFAULTS))
         if unknown:
             raise ValueError(
                 f"Unknown hetgppo model_config keys {unknown}; valid: {sorted(HETGPPO_DEFAULTS)}."
             )
-    radius = DEFAULT_COMM_RADIUS[scenario] if comm_radius is None else comm_radius
+        model_config["state_prefix"] = info.layout.state_prefix  # checked, not assumed
+    default_radius = DEFAULT_COMM_RADIUS.get(scenario, FALLBACK_COMM_RADIUS)
+    radius = default_radius if comm_radius is None else comm_radius
     if not radius > 0:
         raise ValueError(f"comm_radius must be > 0, got {radius!r}.")
     if parts.communicates:
@@ -320,8 +330,7 @@ def _check_loss_dims(dims: Any, vmas_config: VmasConfig) -> list[int]:
     if len(is_int) != 2 or not all(is_int):
         raise ValueError(f"cohet dynamics_loss_dims must be null or a [start, stop) pair of "
                          f"integers, got {dims!r}.")
-    cpu = dataclasses.replace(vmas_config, device="cpu", seed=0)
-    obs_dim = VmasBatch(cpu, num_envs=1).layout.obs_dim
+    obs_dim = probe_scenario(vmas_config).layout.obs_dim  # built once per run (cached)
     start, stop = dims
     if not 0 <= start < stop <= obs_dim:
         raise ValueError(

@@ -1,11 +1,16 @@
-"""All six paper scenarios through the adapter; scenario and kwarg validation."""
+"""All six paper scenarios through the adapter; scenario and kwarg validation.
+
+Every other VMAS scenario, and users' classes: tests/test_every_scenario.py and
+tests/test_any_task_training.py.
+"""
 
 import numpy as np
 import pytest
 from ray.rllib.utils.pre_checks.env import check_multiagent_environments
 
-from rllib_cohet.envs import SCENARIOS, VmasMultiAgentEnv
-from rllib_cohet.envs.scenarios import check_scenario_kwargs, num_agents, valid_scenario_kwargs
+from rllib_cohet.envs import SCENARIOS, VmasConfig, VmasMultiAgentEnv
+from rllib_cohet.envs.scenario_probe import probe_scenario
+from rllib_cohet.envs.scenarios import PAPER_SCENARIOS, check_scenario_kwargs, valid_scenario_kwargs
 
 # Default agent counts and scenario obs sizes of VMAS 1.5.2 (DESIGN.md section 3).
 EXPECTED = {
@@ -18,10 +23,15 @@ EXPECTED = {
 }
 
 
-def test_every_paper_scenario_is_registered():
-    assert set(SCENARIOS) == set(EXPECTED)
-    assert {s: num_agents(s, {}) for s in SCENARIOS} == {s: n for s, (n, _) in EXPECTED.items()}
-    assert num_agents("navigation", {"n_agents": 7}) == 7
+def _n_agents(scenario, **kwargs):
+    return probe_scenario(VmasConfig(scenario=scenario, scenario_kwargs=kwargs)).n_agents
+
+
+def test_every_paper_scenario_is_a_vmas_scenario_and_its_agents_come_from_it():
+    assert set(PAPER_SCENARIOS) == set(EXPECTED) and set(PAPER_SCENARIOS) <= set(SCENARIOS)
+    counts = {s: _n_agents(s) for s in PAPER_SCENARIOS if s != "sampling"}  # sampling: slow
+    assert counts == {s: n for s, (n, _) in EXPECTED.items() if s != "sampling"}
+    assert _n_agents("navigation", n_agents=7) == 7
 
 
 @pytest.mark.parametrize("scenario", sorted(EXPECTED))
@@ -88,7 +98,8 @@ def test_rewards_are_per_agent_exactly_as_vmas_gives_them():
 
 
 def test_unknown_scenario_lists_valid_ones():
-    with pytest.raises(ValueError, match=r"Unknown scenario 'navigaton'.*'navigation'.*Valid"):
+    with pytest.raises(ValueError, match=r"Unknown scenario 'navigaton'.*'navigation'.*Valid.*"
+                                         r"'wheel'.*package.module:ClassName"):
         VmasMultiAgentEnv({"scenario": "navigaton"})
 
 
@@ -107,6 +118,10 @@ def test_valid_kwargs_are_read_from_the_scenario():
     assert "lidar_range" in valid_scenario_kwargs("sampling")
     assert "n_agents" not in valid_scenario_kwargs("joint_passage")  # always two agents
     check_scenario_kwargs("joint_passage", {"mass_ratio": 3})
+    # football and road_traffic read their kwargs in a helper make_world calls
+    check_scenario_kwargs("football", {"n_blue_agents": 2, "ai_red_agents": False})
+    assert "n_agents" in valid_scenario_kwargs("road_traffic")
+    assert valid_scenario_kwargs("mpe/simple") == ()  # reads none
 
 
 def test_scenario_kwargs_reach_vmas():

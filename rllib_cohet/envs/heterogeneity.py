@@ -17,7 +17,11 @@ trait                     what it sets on each VMAS agent
 
 A traits spec maps a trait name to one value per agent (a list of ``n_agents`` values), or to
 a single number for all agents. :data:`PRESETS` holds the heterogeneous default of each
-scenario, the one place presets live; configs name a preset instead of copying values.
+paper scenario, the one place presets live; configs name a preset instead of copying values.
+Any other scenario (every other VMAS scenario, a user's class) runs its stock agents by
+default; a traits spec works on it wherever its agents carry the trait (a ``lidar_range`` on
+an agent without a lidar, or a ``radius`` on an agent that is not a sphere, is an error
+naming the agent).
 """
 
 from __future__ import annotations
@@ -62,21 +66,28 @@ def resolve_traits(
     """Turns a heterogeneity setting into one value per agent for each trait.
 
     Args:
-        scenario: Scenario name (a key of :data:`PRESETS`).
-        heterogeneity: ``"preset"`` (the scenario's default in :data:`PRESETS`), ``"none"``
-            or ``None`` (the stock, identical agents), or a traits spec
-            ``{trait: value or [value per agent]}``.
+        scenario: Scenario name (``env:``).
+        heterogeneity: ``"preset"`` (the scenario's entry in :data:`PRESETS`), ``"none"``
+            (the stock agents), ``None`` (the default: ``"preset"`` where the scenario has
+            one, else ``"none"``), or a traits spec ``{trait: value or [value per agent]}``.
         n_agents: Number of agents in the scenario.
 
     Returns:
         ``{trait: [v_0, ..., v_{n-1}]}`` for the traits that are set.
     """
-    if heterogeneity in (None, "none"):
+    if heterogeneity is None:
+        heterogeneity = "preset" if scenario in PRESETS else "none"
+    if heterogeneity == "none":
         return {}
     if heterogeneity == "preset":
+        if scenario not in PRESETS:
+            raise ValueError(
+                f"heterogeneity 'preset': scenario {scenario!r} has no preset (presets exist "
+                f"for {sorted(PRESETS)}); use 'none' or a traits dict {{trait: values}}."
+            )
         return {
             t: [float(p[k % len(p)]) for k in range(n_agents)]
-            for t, p in PRESETS.get(scenario, {}).items()
+            for t, p in PRESETS[scenario].items()
         }
     if not isinstance(heterogeneity, dict):
         raise ValueError(
@@ -123,7 +134,10 @@ def agent_traits(agent: Agent) -> dict[str, float | None]:
 
 def _set_radius(agent: Agent, value: float) -> None:
     if not isinstance(agent.shape, Sphere):
-        raise ValueError(f"Agent {agent.name} is a {type(agent.shape).__name__}, not a sphere.")
+        raise ValueError(
+            f"Agent {agent.name} is a {type(agent.shape).__name__}, not a sphere: radius does "
+            f"not apply to it."
+        )
     agent._shape = Sphere(radius=value)
 
 

@@ -10,9 +10,12 @@ so positions and velocities travel with every observation through RLlib's episod
 connectors (including the next observation at t+1 and PPO's bootstrap step) without any
 side channel. Model and reward code never slice raw indices: they call :class:`ObsLayout`.
 
-The scenario's own observation also starts with the (possibly noisy) absolute position and
-velocity in all six paper scenarios (``o[..., 0:4]``); :meth:`ObsLayout.features` removes
-them, giving the paper's non-absolute node features x_i = trim(o_i) (Algorithm 1, line 5).
+The node features x_i are the paper's non-absolute features x_i = trim(o_i) (Algorithm 1,
+line 5). Whether ``o`` starts with the agent's own absolute position and velocity
+(``o[..., 0:4] == [p, v]``, as in all six paper scenarios) is a property of the scenario,
+checked once when the run is built (:func:`rllib_cohet.envs.scenario_probe.probe_scenario`)
+and carried as :attr:`ObsLayout.state_prefix`: where it holds, :meth:`ObsLayout.features`
+drops those dims; where it does not, the whole ``o`` is the node features.
 """
 
 from __future__ import annotations
@@ -30,15 +33,14 @@ class ObsLayout:
         obs_dim: D, the size of the scenario's own observation ``o``.
         pos_dim: P, the size of the absolute position (2 in VMAS).
         vel_dim: V, the size of the absolute velocity (2 in VMAS).
-        abs_start: First index, inside ``o``, of the scenario's own absolute features.
-        abs_stop: One past the last index, inside ``o``, of those features.
+        state_prefix: Whether ``o`` starts with the agent's own position and velocity
+            (``o[..., :P+V]``), which :meth:`features` then drops.
     """
 
     obs_dim: int
     pos_dim: int = 2
     vel_dim: int = 2
-    abs_start: int = 0
-    abs_stop: int = 4
+    state_prefix: bool = True
 
     @property
     def size(self) -> int:
@@ -46,23 +48,29 @@ class ObsLayout:
         return self.obs_dim + self.pos_dim + self.vel_dim
 
     @property
+    def trimmed(self) -> int:
+        """How many leading dims of ``o`` :meth:`features` drops (P + V or 0)."""
+        return self.pos_dim + self.vel_dim if self.state_prefix else 0
+
+    @property
     def feature_dim(self) -> int:
         """Length of the non-absolute features x_i."""
-        return self.obs_dim - (self.abs_stop - self.abs_start)
+        return self.obs_dim - self.trimmed
 
     @classmethod
-    def from_size(cls, size: int, pos_dim: int = 2, vel_dim: int = 2) -> ObsLayout:
+    def from_size(
+        cls, size: int, pos_dim: int = 2, vel_dim: int = 2, *, state_prefix: bool = True
+    ) -> ObsLayout:
         """The layout of a full observation vector of length ``size``."""
-        return cls(obs_dim=size - pos_dim - vel_dim, pos_dim=pos_dim, vel_dim=vel_dim)
+        return cls(size - pos_dim - vel_dim, pos_dim, vel_dim, state_prefix)
 
     def scenario_obs(self, obs: torch.Tensor) -> torch.Tensor:
         """``[..., size] -> [..., D]``: the scenario's own observation o_i."""
         return obs[..., : self.obs_dim]
 
     def features(self, obs: torch.Tensor) -> torch.Tensor:
-        """``[..., size] -> [..., D - 4]``: non-absolute features x_i (absolute ones trimmed)."""
-        o = self.scenario_obs(obs)
-        return torch.cat([o[..., : self.abs_start], o[..., self.abs_stop :]], dim=-1)
+        """``[..., size] -> [..., D - trimmed]``: the node features x_i = trim(o_i)."""
+        return obs[..., self.trimmed : self.obs_dim]
 
     def position(self, obs: torch.Tensor) -> torch.Tensor:
         """``[..., size] -> [..., P]``: noise-free absolute position p_i."""

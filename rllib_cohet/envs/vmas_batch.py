@@ -9,6 +9,7 @@ sub-envs without touching the others. The RLlib :class:`~rllib_cohet.envs.VmasMu
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -30,10 +31,12 @@ class VmasConfig:
     """What defines a VMAS env; the ``env_config`` keys of our RLlib env, with defaults.
 
     Attributes:
-        scenario: One of :data:`~rllib_cohet.envs.scenarios.SCENARIOS`.
+        scenario: One of :data:`~rllib_cohet.envs.scenarios.SCENARIOS` or
+            ``package.module:ClassName`` (see :func:`~rllib_cohet.envs.scenarios.scenario_class`).
         scenario_kwargs: Passed to the VMAS scenario; unknown keys are an error.
-        heterogeneity: ``"preset"`` (default), ``"none"`` or a traits dict
-            (see :mod:`rllib_cohet.envs.heterogeneity`).
+        heterogeneity: ``"preset"``, ``"none"``, a traits dict, or ``None`` (default: the
+            preset where the scenario has one, else none; see
+            :mod:`rllib_cohet.envs.heterogeneity`).
         max_steps: Episode length; episodes are truncated after this many steps.
         device: Torch device VMAS simulates on (``"cpu"`` or ``"cuda"``).
         seed: Seed of the first reset (``None``: RLlib's ``config.debugging(seed=...)``).
@@ -41,7 +44,7 @@ class VmasConfig:
 
     scenario: str = "navigation"
     scenario_kwargs: dict[str, Any] = field(default_factory=dict)
-    heterogeneity: Any = "preset"
+    heterogeneity: Any = None
     max_steps: int = DEFAULT_MAX_STEPS
     device: str = "cpu"
     seed: int | None = None
@@ -60,6 +63,46 @@ class VmasConfig:
         return cfg
 
 
+def _raise_unused_kwargs(caught: list[warnings.WarningMessage]) -> None:
+    """VMAS's warning about scenario kwargs it did not use, as an error; others re-issued."""
+    for w in caught:
+        message = str(w.message)
+        if "passed but not used by the scenario" in message:
+            raise ValueError(message.split(" This will turn")[0])
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+
+
+def _check_alike(scenario: str, what: str, agents: list, spaces: list) -> None:
+    """All agents' spaces are vectors of one size (and actions of one range), or an error.
+
+    VMAS builds its spaces with the ``gym`` package (not ``gymnasium``): a Box is recognised
+    by its bounds.
+    """
+    for agent, space in zip(agents, spaces, strict=True):
+        if not (hasattr(space, "low") and space.shape is not None and len(space.shape) == 1):
+            raise ValueError(
+                f"Scenario {scenario!r}: agent {agent.name} has a {what} space {space}; this "
+                f"plugin needs flat vector (Box) {what}s."
+            )
+
+    def kind(space) -> str:  # what must agree: the size (and an action's range)
+        if what == "observation":
+            return str(space.shape)
+        return f"{space.shape} in [{space.low.tolist()}, {space.high.tolist()}]"
+
+    kinds: dict[str, list[str]] = {}
+    for agent, space in zip(agents, spaces, strict=True):
+        kinds.setdefault(kind(space), []).append(agent.name)
+    if len(kinds) > 1:
+        groups = "; ".join(f"{names} {k}" for k, names in kinds.items())
+        raise ValueError(
+            f"Scenario {scenario!r}: agents differ in {what}: {groups}. One joint "
+            f"module runs all agents on stacked tensors, so every agent needs the same "
+            f"{what} {'size' if what == 'observation' else 'size and range'}; this scenario "
+            f"cannot run here."
+        )
+
+
 def agent_ids(n_agents: int) -> list[str]:
     """RLlib agent ids ``agent_0 .. agent_{n-1}`` (VMAS's own order)."""
     return [f"agent_{k}" for k in range(n_agents)]
@@ -74,33 +117,43 @@ class VmasBatch:
     """``num_envs`` VMAS sub-envs stepped together, with tensors ``[N, n, ...]``.
 
     Observations follow :class:`~rllib_cohet.envs.obs_layout.ObsLayout`: the scenario's
-    observation, then noise-free position and velocity.
+    observation, then noise-free position and velocity. Every agent must have the same
+    observation size and action space (one joint module runs all agents on stacked tensors);
+    scenarios whose agents differ are refused with an error naming the agents. Whether the
+    scenario's observation starts with the agent's state is not checked here (that takes
+    steps): :func:`~rllib_cohet.envs.scenario_probe.probe_scenario` does it once per run, so
+    ``layout.state_prefix`` keeps its default.
     """
 
     def __init__(self, config: VmasConfig, num_envs: int) -> None:
         self.config = config
         self.num_envs = num_envs
-        self.env = vmas.make_env(
-            scenario_class(config.scenario)(),
-            num_envs=num_envs,
-            device=config.device,
-            continuous_actions=True,
-            terminated_truncated=True,
-            seed=config.seed,
-            **config.scenario_kwargs,
-        )
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            self.env = vmas.make_env(
+                scenario_class(config.scenario)(),
+                num_envs=num_envs,
+                device=config.device,
+                continuous_actions=True,
+                terminated_truncated=True,
+                seed=config.seed,
+                **config.scenario_kwargs,
+            )
+        _raise_unused_kwargs(caught)
         self.agents = self.env.agents
         self.n_agents = len(self.agents)
         self.agent_ids = agent_ids(self.n_agents)
-        self.traits = resolve_traits(config.scenario, config.heterogeneity, self.n_agents)
-        apply_traits(self.agents, self.traits)
+        try:
+            self.traits = resolve_traits(config.scenario, config.heterogeneity, self.n_agents)
+            apply_traits(self.agents, self.traits)
+        except ValueError as e:
+            raise ValueError(f"heterogeneity: {e}") from None
 
-        obs_dims = {s.shape for s in self.env.observation_space.spaces}
-        if len(obs_dims) != 1:
-            raise ValueError(f"Agents of {config.scenario!r} differ in obs shape: {obs_dims}.")
-        (obs_shape,) = obs_dims
-        self.layout = ObsLayout(obs_dim=obs_shape[0])
-        act = self.env.action_space.spaces[0]
+        obs_spaces, act_spaces = self.env.observation_space.spaces, self.env.action_space.spaces
+        _check_alike(config.scenario, "observation", self.agents, obs_spaces)
+        _check_alike(config.scenario, "action", self.agents, act_spaces)
+        self.layout = ObsLayout(obs_dim=obs_spaces[0].shape[0])
+        act = act_spaces[0]
         self.act_dim = act.shape[0]
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, (self.layout.size,), np.float32)
         self.action_space = gym.spaces.Box(
@@ -161,5 +214,8 @@ class VmasBatch:
         actions = actions.to(self.env.device)
         o, rewards, terminated, _, _ = self.env.step(list(actions.unbind(dim=1)))
         self.t += 1
+        terminated = terminated.reshape(self.num_envs)
         truncated = (self.t >= self.config.max_steps) & ~terminated
-        return self._assemble(o), torch.stack(rewards, dim=1).float(), terminated, truncated
+        # Some scenarios (e.g. wheel) give each reward as [N, 1] rather than [N].
+        rewards = torch.stack([r.reshape(self.num_envs) for r in rewards], dim=1)
+        return self._assemble(o), rewards.float(), terminated, truncated

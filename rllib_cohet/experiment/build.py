@@ -4,8 +4,9 @@
 :func:`rllib_cohet.config.build_ppo_config`, whose own ``ValueError`` s (unknown scenario,
 variant or policy, beta < 0, comm_radius <= 0, scenario kwargs, HetGPPO model keys, ...) come
 back as :class:`ExperimentError` s prefixed with the file, plus the checks it does not make:
-a setting the chosen variant would not use, IPPO model keys, the heterogeneity spec, and
-``PPOConfig.validate()``.
+a setting the chosen variant would not use, IPPO model keys, and ``PPOConfig.validate()``.
+The scenario (``env:``, its kwargs and the heterogeneity spec) is checked by building it once
+inside ``build_ppo_config``.
 """
 
 from __future__ import annotations
@@ -90,15 +91,6 @@ def _check_env_and_model(exp: Experiment, config: PPOConfig) -> None:
     """What build_ppo_config leaves to env construction or to RLlib's module."""
     from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 
-    from rllib_cohet.envs.heterogeneity import resolve_traits
-    from rllib_cohet.envs.scenarios import num_agents
-
-    env_config = config.env_config
-    n = num_agents(exp.scenario, env_config.get("scenario_kwargs", {}))
-    try:
-        resolve_traits(exp.scenario, env_config.get("heterogeneity", "preset"), n)
-    except ValueError as e:
-        raise ExperimentError(f"cohet.heterogeneity: {e}") from None
     default_module = config.get_default_rl_module_spec().module_class
     specs = config.rl_module_spec.rl_module_specs.values()
     if any(s.module_class is default_module for s in specs):  # RLlib's own PPO module (ippo)

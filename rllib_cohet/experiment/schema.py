@@ -95,7 +95,7 @@ PROBABILITY = number(0, hi=1)
 
 #: Experiment keys (besides ``base``, see :mod:`rllib_cohet.experiment.yaml_io`).
 EXPERIMENT_KEYS: dict[str, Spec] = {
-    "env": TEXT,  # the scenario name
+    "env": TEXT,  # a VMAS scenario name or package.module:ClassName (checked at build)
     "run": TEXT,  # the algorithm; only PPO
     "stop": MAPPING,
     "config": MAPPING,

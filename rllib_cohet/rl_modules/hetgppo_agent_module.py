@@ -39,6 +39,9 @@ HETGPPO_DEFAULTS: dict[str, Any] = {
     "h_dim": 64,  # size of h_i, the GNN output both decoders read
     "activation": "tanh",
     "comm_radius": 0.45,  # communication radius of N_i (overridden per scenario in config)
+    # whether the scenario obs starts with the agent's pos, vel (dropped from x_i); checked
+    # on the real scenario when the run is built (rllib_cohet.envs.scenario_probe)
+    "state_prefix": True,
 }
 
 
@@ -53,7 +56,9 @@ class HetGPPOAgentModule(TorchRLModule, ValueFunctionAPI, InferenceOnlyAPI):
         # RLlib adds its own default keys to model_config; ours are read, the rest ignored
         # (user-given keys are validated where the config is built).
         cfg = {k: self.model_config.get(k, v) for k, v in HETGPPO_DEFAULTS.items()}
-        self.layout = ObsLayout.from_size(self.observation_space.shape[0])
+        self.layout = ObsLayout.from_size(
+            self.observation_space.shape[0], state_prefix=bool(cfg["state_prefix"])
+        )
         self.comm_radius = float(cfg["comm_radius"])
         hidden, act = tuple(cfg["hidden"]), cfg["activation"]
         z_dim, h_dim = cfg["z_dim"], cfg["h_dim"]
