@@ -120,7 +120,7 @@ def _probe(config: VmasConfig) -> ScenarioInfo:
     g = torch.Generator().manual_seed(0)
     low = torch.as_tensor(batch.action_space.low)
     high = torch.as_tensor(batch.action_space.high)
-    seen = [batch.reset(seed=0)]
+    seen = [batch.observe()]  # make_env has reset it, seeded
     for _ in range(PROBE_STEPS):
         u = torch.rand(1, batch.n_agents, batch.act_dim, generator=g)
         seen.append(batch.step(low + u * (high - low))[0])
