@@ -1,13 +1,16 @@
 """Cluster runs: the launcher YAMLs pass Ray's validation, and a real head node runs a search.
 
-The second test starts ``ray start --head`` on 127.0.0.1 with its own ports and temp dir,
-submits a tiny beta search with ``ray job submit`` (the README's command), and checks the
-results it wrote. The head is stopped by its own process group and temp dir, never with a
+The last two tests start ``ray start --head`` on 127.0.0.1 with its own ports and temp dir
+(once for both) and run a tiny beta search on it the two ways the README tells users: with
+``ray job submit``, and as ``ray submit tune_experiments/cluster/local.yaml ...`` runs it on
+the head (the script copied to ``~``, then ``python ~/beta_search.py ...`` in the login shell
+Ray opens over SSH, after the YAML's own setup commands). Each checks the results it wrote. The head is stopped by its own process group and temp dir, never with a
 bare ``ray stop`` (which would stop every Ray on the machine).
 """
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import csv
 import math
@@ -76,15 +79,12 @@ def _free_ports(n: int) -> list[int]:
     return ports
 
 
-@pytest.fixture
-def head_node():
-    """A Ray head on 127.0.0.1, private ports and temp dir; yields the dashboard URL."""
+@contextlib.contextmanager
+def _ray_head(env: dict[str, str]):
+    """A Ray head on 127.0.0.1, private ports and temp dir; yields (dashboard URL, GCS)."""
     temp_dir = tempfile.mkdtemp(prefix="rc_head_", dir="/tmp")  # short: socket paths
     gcs, dash, client, agent, metrics, node_mgr, obj_mgr, rt_env = _free_ports(8)
     worker_lo = 20000 + (os.getpid() % 200) * 100
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-           "PATH": f"{Path(sys.executable).parent}:{os.environ.get('PATH', '')}"}
-    env.pop("RAY_ADDRESS", None)
     head = subprocess.Popen(
         [RAY, "start", "--head", "--block", "--node-ip-address=127.0.0.1",
          f"--port={gcs}", "--dashboard-host=127.0.0.1", f"--dashboard-port={dash}",
@@ -108,7 +108,7 @@ def head_node():
             time.sleep(2)
         else:
             pytest.fail("the head's job API did not come up within 90 s")
-        yield url, env
+        yield url, f"127.0.0.1:{gcs}"
     finally:
         os.killpg(head.pid, signal.SIGTERM)
         try:
@@ -118,6 +118,21 @@ def head_node():
         # Anything the head started outside its process group still names its temp dir.
         subprocess.run(["pkill", "-9", "-f", temp_dir], check=False)
         shutil.rmtree(temp_dir, ignore_errors=True)
+
+
+def _head_env(**changes: str) -> dict[str, str]:
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
+           "PATH": f"{Path(sys.executable).parent}:{os.environ.get('PATH', '')}", **changes}
+    env.pop("RAY_ADDRESS", None)
+    return env
+
+
+@pytest.fixture
+def head_node():
+    """A Ray head (see :func:`_ray_head`); yields the dashboard URL and the env to reach it."""
+    env = _head_env()
+    with _ray_head(env) as (url, _):
+        yield url, env
 
 
 def test_ray_job_submit_runs_a_beta_search_on_a_real_head(head_node, tmp_path: Path):
@@ -154,3 +169,59 @@ def test_ray_job_submit_runs_a_beta_search_on_a_real_head(head_node, tmp_path: P
                for r in rows)
     assert (folder / "beta_search.png").stat().st_size > 10_000
     assert len(list(folder.glob("*/progress.csv"))) == 2
+
+
+def test_ray_submit_with_local_yaml_runs_the_venvs_python(tmp_path: Path):
+    """What ``ray submit local.yaml tune_experiments/beta_search.py -- ...`` does on the head.
+
+    A fresh home stands for the head's: ``~/rllib-cohet`` is this checkout and
+    ``~/rllib-cohet-venv`` the installed environment (the YAML's first two setup commands);
+    the YAML's other setup commands run there as written, and the head starts with that home.
+    Then the script is copied to ``~`` and Ray's own SSH command wrapper
+    (``bash --login -c -i 'source ~/.bashrc; ...'``) runs ``python ~/beta_search.py`` with a
+    PATH that does not hold the venv: only the YAML's setup can make ``python`` the venv's.
+    """
+    home = tmp_path / "home"
+    home.mkdir()
+    (home / "rllib-cohet").symlink_to(ROOT)
+    (home / "rllib-cohet-venv").symlink_to(Path(sys.prefix))
+    venv_bin = str(Path(sys.executable).parent)
+    path = os.pathsep.join(p for p in os.environ.get("PATH", "").split(os.pathsep)
+                           if p and Path(p).resolve() != Path(venv_bin).resolve())
+    node_env = _head_env(HOME=str(home), PATH=path or "/usr/bin:/bin")
+    raw = yaml.safe_load((ROOT / "tune_experiments" / "cluster" / "local.yaml").read_text())
+    later = [c for c in raw["setup_commands"] if "venv ~/" not in c and "pip install" not in c]
+    assert later, "local.yaml: the setup command that puts the venv on PATH is missing"
+    for _ in range(2):  # `ray up` reruns setup commands on every update: idempotent
+        for command in later:
+            subprocess.run(["bash", "-c", command], env=node_env, check=True, timeout=30)
+    assert (home / ".bashrc").read_text().count("rllib-cohet-venv/bin") == 1
+    shutil.copy(ROOT / "tune_experiments" / "beta_search.py", home / "beta_search.py")
+    storage = tmp_path / "results"
+    # Ray 2.61 starts a head only with an auth token in ~/.ray: a new one for this home
+    # (printed on stdout, which is discarded).
+    subprocess.run([RAY, "get-auth-token", "--generate"], env=_head_env(HOME=str(home)),
+                   check=True, capture_output=True, timeout=60)
+    with _ray_head(_head_env(HOME=str(home))) as (_, gcs):
+        node_env["RAY_ADDRESS"] = gcs  # --ray-address auto finds this head, no other
+        proc = _ray_submit_on_head(node_env, home, storage)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out[-4000:]
+    assert f"python: {home / 'rllib-cohet-venv'}\n" in proc.stdout  # the venv's python ran
+    assert re.search(r"iter +1/1 .* ETA 0s", proc.stdout), out[-2000:]
+    assert "ended: trials 1/1 done, ETA 0s" in proc.stdout
+    with open(storage / "smoke_beta_search" / "beta_search.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(float(r["beta"]), int(r["iterations"]), r["status"]) for r in rows] == [
+        (0.5, 1, "ok")]
+
+
+def _ray_submit_on_head(node_env: dict[str, str], home: Path, storage: Path):
+    from ray.autoscaler._private.command_runner import _with_interactive
+
+    # Exactly the command `ray submit` builds ("python ~/<script> <args after -->").
+    cmd = ("python ~/beta_search.py --ray-address auto --config configs/smoke.yaml --betas 0.5 "
+           f"--seeds 1 --iterations 1 --storage-path {storage} "
+           "&& python -c 'import sys; print(\"python:\", sys.prefix)'")
+    return subprocess.run(" ".join(_with_interactive(cmd)), shell=True, cwd=home,
+                          env=node_env, capture_output=True, text=True, timeout=600)

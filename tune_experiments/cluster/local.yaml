@@ -24,6 +24,13 @@ rsync_exclude: [".venv", ".git", "results", "__pycache__", "*.egg-info"]
 setup_commands:
   - python3 -m venv ~/rllib-cohet-venv
   - ~/rllib-cohet-venv/bin/pip install -e ~/rllib-cohet
+  # The venv first on PATH in every shell Ray opens on a node: `ray submit` / `ray exec` run
+  # `bash --login -i` with ~/.bashrc, so their `python` (and `ray`) are then the venv's. The
+  # line goes at the top of ~/.bashrc (before any "not interactive: return" guard), once.
+  - >-
+    grep -qs 'rllib-cohet-venv/bin' ~/.bashrc ||
+    { { echo 'export PATH="$HOME/rllib-cohet-venv/bin:$PATH"  # rllib-cohet';
+    cat ~/.bashrc 2>/dev/null || :; } > ~/.bashrc.rllib-cohet && mv ~/.bashrc.rllib-cohet ~/.bashrc; }
 
 head_start_ray_commands:
   - ~/rllib-cohet-venv/bin/ray stop
