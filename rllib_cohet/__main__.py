@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from rllib_cohet.config import VARIANTS, build_ppo_config
+from rllib_cohet.config import POLICIES, VARIANTS, build_ppo_config
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -17,7 +17,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--scenario", default="navigation",
                         help="a VMAS scenario name or package.module:ClassName")
     parser.add_argument("--variant", default="hetgppo", choices=sorted(VARIANTS))
-    parser.add_argument("--policy", default=None, choices=["hetgppo", "ippo"],
+    parser.add_argument("--policy", default=None, choices=sorted(POLICIES),
                         help="policy under a cohet_* variant (default hetgppo)")
     parser.add_argument("--beta", type=float, default=None, help="CoHet's beta (cohet_* only)")
     parser.add_argument("--iterations", type=int, default=5)

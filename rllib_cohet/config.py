@@ -46,8 +46,12 @@ from rllib_cohet.intrinsic import BETA_MODES
 from rllib_cohet.learners.cohet_learner import COHET_LEARNERS
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID, CoHetDynamicsModule
-from rllib_cohet.rl_modules.hetgppo_agent_module import HETGPPO_DEFAULTS, HetGPPOAgentModule
-from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule
+from rllib_cohet.rl_modules.hetgppo_agent_module import (
+    HetGPPOAgentModule,
+    IPPOAgentModule,
+    check_model_config,
+)
+from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule, IPPOMultiRLModule
 
 
 @dataclass(frozen=True)
@@ -68,11 +72,14 @@ class Variant:
 
 
 #: The policies. "hetgppo": per-agent GNN policies (Eq. 1) run jointly, with aligned
-#: minibatches; "ippo": RLlib's default PPO module per agent (MLP policy and value nets on the
-#: agent's own observation), no communication.
+#: minibatches; "ippo": the same per-agent network and joint forward with communication off
+#: (h_i = psi_i(z_i); the CoHet authors' IPPO baseline: same sizes, node features and critic
+#: option, so only communication differs); "ippo_mlp": RLlib's default PPO module per agent
+#: (MLP policy and value nets on the agent's whole observation), a sanity baseline.
 POLICIES: dict[str, Variant] = {
     "hetgppo": Variant(HetGPPOAgentModule, HetGPPOMultiRLModule, HetGPPOLearner, True),
-    "ippo": Variant(None, MultiRLModule, PPOTorchLearner, False),
+    "ippo": Variant(IPPOAgentModule, IPPOMultiRLModule, HetGPPOLearner, False),
+    "ippo_mlp": Variant(None, MultiRLModule, PPOTorchLearner, False),
 }
 
 #: CoHet's intrinsic rewards, each combined with a policy (``policy=``, default "hetgppo"):
@@ -173,7 +180,7 @@ def build_ppo_config(
             ``package.module:ClassName`` (a user's BaseScenario). It is built once here (CPU,
             one sub-env) for its agents, spaces and observation layout
             (:func:`~rllib_cohet.envs.scenario_probe.probe_scenario`).
-        variant: One of :data:`VARIANTS`: a policy ("hetgppo", "ippo") or a CoHet
+        variant: One of :data:`VARIANTS`: a policy ("hetgppo", "ippo", "ippo_mlp") or a CoHet
             intrinsic reward ("cohet_team", "cohet_self") on top of ``policy``.
         env_config: Further :class:`~rllib_cohet.envs.VmasConfig` keys (``scenario_kwargs``,
             ``heterogeneity``, ``max_steps``, ``device``, ``seed``).
@@ -181,7 +188,9 @@ def build_ppo_config(
             or ``"stock"`` (RLlib's ``MultiAgentEnvRunner`` over one VMAS env per copy).
         num_env_runners: Remote EnvRunners (0: sample in the driver).
         num_envs_per_env_runner: VMAS sub-envs per EnvRunner.
-        model_config: Passed to every agent's RLModule.
+        model_config: Passed to every agent's RLModule (hetgppo, ippo: the keys of
+            :data:`~rllib_cohet.rl_modules.HETGPPO_DEFAULTS`; ippo_mlp: RLlib's
+            ``DefaultModelConfig``).
         training: Overrides of :data:`PPO_DEFAULTS` (any ``PPOConfig.training`` argument).
         seed: RLlib's seed (envs, modules, sampling).
         comm_radius: Communication radius of the GNN (default: :data:`DEFAULT_COMM_RADIUS`).
@@ -224,12 +233,8 @@ def build_ppo_config(
         raise ValueError("Set the communication radius with comm_radius=, not in model_config.")
     if "state_prefix" in model_config:
         raise ValueError("model_config state_prefix is found from the scenario; remove it.")
-    if parts.agent_module is HetGPPOAgentModule:
-        unknown = sorted(set(model_config) - set(HETGPPO_DEFAULTS))
-        if unknown:
-            raise ValueError(
-                f"Unknown hetgppo model_config keys {unknown}; valid: {sorted(HETGPPO_DEFAULTS)}."
-            )
+    if parts.agent_module is not None and issubclass(parts.agent_module, HetGPPOAgentModule):
+        check_model_config(model_config)  # hetgppo and the fair ippo: HETGPPO_DEFAULTS keys
         model_config["state_prefix"] = info.layout.state_prefix  # checked, not assumed
     default_radius = DEFAULT_COMM_RADIUS.get(scenario, FALLBACK_COMM_RADIUS)
     radius = default_radius if comm_radius is None else comm_radius

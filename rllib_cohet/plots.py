@@ -32,8 +32,8 @@ CURVES: dict[str, tuple[str, str]] = {
 }
 X_AXES = {ENV_STEPS: "env steps", ITERATION: "training iteration"}
 #: One colour per variant in every figure (legend order: this order).
-VARIANT_COLORS = {"ippo": "tab:red", "hetgppo": "tab:green", "cohet_team": "tab:orange",
-                  "cohet_self": "tab:blue"}
+VARIANT_COLORS = {"ippo_mlp": "tab:purple", "ippo": "tab:red", "hetgppo": "tab:green",
+                  "cohet_team": "tab:orange", "cohet_self": "tab:blue"}
 
 
 def _finite(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

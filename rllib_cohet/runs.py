@@ -55,7 +55,7 @@ class Run:
         path: The trial folder.
         experiment: Its experiment's name (the parent folder).
         scenario: ``env_config["scenario"]``.
-        variant: hetgppo | ippo | cohet_team | cohet_self (``learner_config_dict``).
+        variant: hetgppo | ippo | ippo_mlp | cohet_team | cohet_self (``learner_config_dict``).
         seed: ``config.seed`` (``None`` if unset).
         n_agents: Number of agent policies.
         cohet: The CoHet settings (``learner_config_dict["cohet"]``; empty for HetGPPO/IPPO).

@@ -19,16 +19,21 @@ def hetgppo_loop(
     pos: torch.Tensor,
     vel: torch.Tensor,
     comm_radius: float,
+    edge_distance: bool = False,
 ) -> torch.Tensor:
     """h_i = psi_i(z_i) + sum_{j in N_i} phi_i(z_j || e_ij), one agent at a time.
 
+    ``e_ij = (p_j - p_i) || (v_j - v_i)``, or ``(p_j - p_i) || ||p_j - p_i|| || (v_j - v_i)``
+    with ``edge_distance``.
+
     Args:
         psi_mlps: Agent ``i``'s psi_i, ``[Z] -> [H]``, for each ``i``.
-        phi_mlps: Agent ``i``'s phi_i, ``[Z + P + V] -> [H]``, for each ``i``.
+        phi_mlps: Agent ``i``'s phi_i, ``[Z + P (+ 1) + V] -> [H]``, for each ``i``.
         z: ``[B, n, Z]``.
         pos: ``[B, n, P]``.
         vel: ``[B, n, V]``.
         comm_radius: Communication radius (inclusive).
+        edge_distance: Whether e_ij holds the distance.
 
     Returns:
         ``[B, n, H]``.
@@ -40,9 +45,11 @@ def hetgppo_loop(
         for i in range(n):
             h_i = psi_mlps[i](z[b, i])
             for j in range(n):
-                if j == i or torch.linalg.vector_norm(pos[b, j] - pos[b, i]) > comm_radius:
+                dist = torch.linalg.vector_norm(pos[b, j] - pos[b, i])
+                if j == i or dist > comm_radius:
                     continue
-                e_ij = torch.cat([pos[b, j] - pos[b, i], vel[b, j] - vel[b, i]])
+                extra = [dist.reshape(1)] if edge_distance else []
+                e_ij = torch.cat([pos[b, j] - pos[b, i], *extra, vel[b, j] - vel[b, i]])
                 h_i = h_i + phi_mlps[i](torch.cat([z[b, j], e_ij]))
             h_b.append(h_i)
         rows.append(torch.stack(h_b))

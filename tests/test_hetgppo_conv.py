@@ -11,10 +11,11 @@ from hetgppo_oracle import hetgppo_loop
 from torch import nn
 from torch_geometric.nn import MessagePassing
 
-from rllib_cohet.nn import HetGPPOConv, StackedMLP, make_mlp
-from rllib_cohet.nn.comm_graph import build_comm_graph
+from rllib_cohet.nn import HetGPPOConv, SelfOnlyConv, StackedMLP, make_mlp
+from rllib_cohet.nn.comm_graph import build_comm_graph, edge_features
 
 CONV = HetGPPOConv()
+CONV_WITH_DISTANCE = HetGPPOConv(edge_distance=True)
 
 
 def agent_mlps(
@@ -26,19 +27,22 @@ def agent_mlps(
     return psi, phi
 
 
-def random_case(seed: int, b: int = 5, n: int = 4):
+def random_case(seed: int, b: int = 5, n: int = 4, edge_distance: bool = False):
     torch.manual_seed(seed)
-    psi, phi = agent_mlps(n)
+    psi, phi = agent_mlps(n, edge_dim=5 if edge_distance else 4)
     z = torch.randn(b, n, 3, dtype=torch.float64, requires_grad=True)
     pos = 2 * torch.rand(b, n, 2, dtype=torch.float64)
     vel = torch.randn(b, n, 2, dtype=torch.float64)
     return psi, phi, z, pos, vel
 
 
-def conv(psi_mlps, phi_mlps, z, pos, vel, comm_radius: float) -> torch.Tensor:
+def conv(
+    psi_mlps, phi_mlps, z, pos, vel, comm_radius: float, edge_distance: bool = False
+) -> torch.Tensor:
     """The batched layer, stacking the agents' own networks for this call."""
     psi, phi = StackedMLP.from_mlps(psi_mlps), StackedMLP.from_mlps(phi_mlps)
-    return CONV(z, pos, vel, comm_radius, psi, phi)
+    layer = CONV_WITH_DISTANCE if edge_distance else CONV
+    return layer(z, pos, vel, comm_radius, psi, phi)
 
 
 def hand_mlps() -> tuple[list[nn.Sequential], list[nn.Sequential]]:
@@ -65,20 +69,45 @@ def test_eq1_by_hand_with_one_agent_out_of_range():
     torch.testing.assert_close(h, torch.tensor([[[23.25], [22.5], [9.0]]]))
 
 
-def test_batched_conv_equals_per_agent_loop():
-    psi, phi, z, pos, vel = random_case(0)
+def test_eq1_by_hand_with_the_distance_in_e_ij():
+    """phi_i(z_j || e) = c_i z_j + dpx + 2 |dp| + 3 dvx + d_i (e = dp || |dp| || dv)."""
+    psi, phi = agent_mlps(3, z_dim=1, edge_dim=5, out_dim=1, hidden=())
+    with torch.no_grad():
+        for i, (a, c, d) in enumerate(((1.0, 10.0, 0.25), (2.0, 20.0, 0.5), (3.0, 30.0, 0.75))):
+            psi[i][0].weight.fill_(a)
+            psi[i][0].bias.zero_()
+            phi[i][0].weight.copy_(torch.tensor([[c, 1.0, 0.0, 2.0, 3.0, 0.0]]))
+            phi[i][0].bias.fill_(d)
+    z = torch.tensor([[[1.0], [2.0], [3.0]]], dtype=torch.float64)
+    pos = torch.tensor([[[0.0, 0.0], [3.0, 4.0], [50.0, 0.0]]], dtype=torch.float64)  # |dp| = 5
+    vel = torch.tensor([[[0.0, 0.0], [0.5, 0.0], [0.0, 0.0]]], dtype=torch.float64)
+    h = conv(psi, phi, z, pos, vel, 6.0, edge_distance=True)
+    # h0 = 1 + (10*2 + 3 + 2*5 + 3*0.5 + 0.25); h1 = 4 + (20*1 - 3 + 2*5 - 3*0.5 + 0.5); h2 = 9
+    torch.testing.assert_close(h, torch.tensor([[[35.75], [30.0], [9.0]]], dtype=torch.float64))
+
+
+def test_edge_features_insert_the_distance_after_the_relative_position():
+    p_ij, v_ij = torch.tensor([[3.0, -4.0]]), torch.tensor([[1.0, 2.0]])
+    assert edge_features(p_ij, v_ij).tolist() == [[3.0, -4.0, 1.0, 2.0]]
+    assert edge_features(p_ij, v_ij, distance=True).tolist() == [[3.0, -4.0, 5.0, 1.0, 2.0]]
+
+
+@pytest.mark.parametrize("edge_distance", [False, True], ids=["paper_e_ij", "with_distance"])
+def test_batched_conv_equals_per_agent_loop(edge_distance):
+    psi, phi, z, pos, vel = random_case(0, edge_distance=edge_distance)
     n_edges = build_comm_graph(pos, vel, 1.0).edge_index.shape[1]
     assert 0 < n_edges < 5 * 4 * 3, "the case must have edges both in and out of range"
-    torch.testing.assert_close(conv(psi, phi, z, pos, vel, 1.0),
-                               hetgppo_loop(psi, phi, z, pos, vel, 1.0))
+    torch.testing.assert_close(conv(psi, phi, z, pos, vel, 1.0, edge_distance),
+                               hetgppo_loop(psi, phi, z, pos, vel, 1.0, edge_distance))
 
 
-def test_batched_conv_gives_each_agent_the_oracle_parameter_gradients():
-    psi, phi, z, pos, vel = random_case(8)
+@pytest.mark.parametrize("edge_distance", [False, True], ids=["paper_e_ij", "with_distance"])
+def test_batched_conv_gives_each_agent_the_oracle_parameter_gradients(edge_distance):
+    psi, phi, z, pos, vel = random_case(8, edge_distance=edge_distance)
     psi_ref, phi_ref = copy.deepcopy(psi), copy.deepcopy(phi)
     weights = torch.randn(5, 4, 6, dtype=torch.float64)
-    (conv(psi, phi, z, pos, vel, 1.0) * weights).sum().backward()
-    (hetgppo_loop(psi_ref, phi_ref, z, pos, vel, 1.0) * weights).sum().backward()
+    (conv(psi, phi, z, pos, vel, 1.0, edge_distance) * weights).sum().backward()
+    (hetgppo_loop(psi_ref, phi_ref, z, pos, vel, 1.0, edge_distance) * weights).sum().backward()
     for mine, ref in zip(psi + phi, psi_ref + phi_ref, strict=True):
         for p, q in zip(mine.parameters(), ref.parameters(), strict=True):
             assert p.grad is not None and p.grad.abs().sum() > 0
@@ -90,11 +119,23 @@ def test_no_edges_gives_psi_only():
     torch.testing.assert_close(conv(psi, phi, z, pos, vel, 0.0), StackedMLP.from_mlps(psi)(z))
 
 
-def test_translation_invariance():
-    psi, phi, z, pos, vel = random_case(3)
+def test_self_only_conv_is_psi_whatever_the_neighbours():
+    psi, phi, z, pos, vel = random_case(2)
+    stacked = StackedMLP.from_mlps(psi)
+    layer = SelfOnlyConv()
+    assert list(layer.parameters()) == []
+    torch.testing.assert_close(layer(z, pos, vel, 10.0, stacked), stacked(z))
+    torch.testing.assert_close(layer(z, pos, vel, 10.0, stacked), conv(psi, phi, z, pos, vel, 0.0))
+    with pytest.raises(ValueError, match=r"z \(5, 4\)"):
+        layer(z[:, :, 0], pos, vel, 1.0, stacked)
+
+
+@pytest.mark.parametrize("edge_distance", [False, True], ids=["paper_e_ij", "with_distance"])
+def test_translation_invariance(edge_distance):
+    psi, phi, z, pos, vel = random_case(3, edge_distance=edge_distance)
     shift = torch.tensor([3.7, -1.2], dtype=torch.float64)
-    torch.testing.assert_close(conv(psi, phi, z, pos + shift, vel, 1.0),
-                               conv(psi, phi, z, pos, vel, 1.0))
+    torch.testing.assert_close(conv(psi, phi, z, pos + shift, vel, 1.0, edge_distance),
+                               conv(psi, phi, z, pos, vel, 1.0, edge_distance))
 
 
 def test_agent_moving_out_of_range_leaves_psi_plus_remaining_neighbours():

@@ -1,4 +1,9 @@
-"""The HetGPPO RLModules: joint forward, invariances, decentralised execution, gradients."""
+"""The HetGPPO RLModules: joint forward, invariances, decentralised execution, gradients.
+
+Every Eq. 1 property is checked under the network options (critic, node_velocity,
+edge_distance) in four combinations that set each option both ways; the fair IPPO (the same
+network, communication off) is checked against HetGPPO at the end.
+"""
 
 import pytest
 import torch
@@ -6,21 +11,45 @@ from ray.rllib.core.columns import Columns
 
 from rllib_cohet.config import build_ppo_config
 from rllib_cohet.envs import VmasBatch, VmasConfig
+from rllib_cohet.nn import edge_features
+from rllib_cohet.rl_modules import IPPOAgentModule, IPPOMultiRLModule
 
 RADIUS = 0.45
+#: (critic, node_velocity, edge_distance): the default, the authors' and two mixes.
+OPTIONS = [("shared", False, False), ("separate", True, True), ("shared", True, False),
+           ("separate", False, True)]
+
+
+def _options_id(options) -> str:
+    critic, velocity, distance = options
+    return f"{critic}-{'vel' if velocity else 'novel'}-{'dist' if distance else 'nodist'}"
+
+
+def _model_config(options) -> dict:
+    critic, velocity, distance = options
+    return {"critic": critic, "node_velocity": velocity, "edge_distance": distance}
+
+
+def _module(variant="hetgppo", options=OPTIONS[0], n_agents=3):
+    config = build_ppo_config(
+        "navigation", variant, env_config={"scenario_kwargs": {"n_agents": n_agents}},
+        comm_radius=RADIUS if variant == "hetgppo" else None, seed=0,
+        model_config=_model_config(options),
+    )
+    return _build(config)
 
 
 @pytest.fixture(scope="module")
-def setup():
-    """A built HetGPPO MultiRLModule (3 navigation agents) and a batch of real observations."""
-    config = build_ppo_config(
-        "navigation", "hetgppo", env_config={"scenario_kwargs": {"n_agents": 3}},
-        comm_radius=RADIUS, seed=0,
-    )
-    module = _build(config)
+def observations():
+    """The layout and a batch of real observations of 3 navigation agents in 16 envs."""
     batch = VmasBatch(VmasConfig(scenario_kwargs={"n_agents": 3}), num_envs=16)
-    obs = batch.reset(seed=0)
-    return module, batch.layout, obs
+    return batch.layout, batch.reset(seed=0)
+
+
+@pytest.fixture(scope="module", params=OPTIONS, ids=_options_id)
+def setup(request, observations):
+    """A built HetGPPO MultiRLModule (3 navigation agents) and a batch of real observations."""
+    return _module("hetgppo", request.param), *observations
 
 
 def _build(config):
@@ -100,7 +129,8 @@ def test_batched_forward_equals_per_agent_loop_and_decentralised_execution(setup
         z_j = torch.stack([module[module.agent_ids[j]].embed(obs[:, j]) for j in others], 1)
         p = layout.position(obs)
         v = layout.velocity(obs)
-        e_ij = torch.cat([p[:, others] - p[:, i : i + 1], v[:, others] - v[:, i : i + 1]], -1)
+        e_ij = edge_features(p[:, others] - p[:, i : i + 1], v[:, others] - v[:, i : i + 1],
+                             agent.edge_distance)
         mask = (p[:, others] - p[:, i : i + 1]).norm(dim=-1) <= RADIUS
         in_range.append(mask)
         with torch.no_grad():
@@ -126,16 +156,96 @@ def test_gradient_crosses_agents_only_between_neighbours(setup):
     assert grad_of_agent0_loss_wrt_encoder1([(0.0, 0.0), (3.0, 0.0), (5.0, 5.0)]) == 0
 
 
-def test_inference_only_module_has_no_value_decoder():
-    config = build_ppo_config("navigation", "hetgppo", seed=0)
+def test_values_read_the_value_trunk_and_only_the_value_trunk(setup):
+    """critic: separate -> the policy loss moves no value parameter and vice versa."""
+    module, layout, obs = setup
+    agent = module["agent_0"]
+    value_only = [n for n, _ in agent.named_parameters() if n.startswith("vf")]
+    if agent.critic_mode == "shared":
+        assert {n.split(".")[0] for n in value_only} == {"vf"}
+        return
+    assert {n.split(".")[0] for n in value_only} == {"vf", "vf_omega", "vf_psi", "vf_phi"}
+
+    def touched(loss_of):
+        module.foreach_module(lambda mid, m: m.zero_grad(set_to_none=True))
+        actions, values = _outputs(module, obs)
+        loss_of(actions, values).backward()
+        return {f"{aid}.{n}" for aid in module.agent_ids
+                for n, p in module[aid].named_parameters()
+                if p.grad is not None and p.grad.abs().sum() > 0}
+
+    policy = touched(lambda a, v: a.square().sum())
+    value = touched(lambda a, v: v.square().sum())
+    assert policy and value and not policy & value
+    assert all(n.split(".")[1].startswith("vf") for n in value)
+    assert not any(n.split(".")[1].startswith("vf") for n in policy)
+
+
+def test_node_velocity_keeps_the_scenarios_own_velocity_in_x_i(setup):
+    module, layout, obs = setup
+    x = module["agent_0"].node_features(obs)
+    own = layout.scenario_obs(obs)
+    want = own[..., 2:] if module.node_velocity else own[..., 4:]
+    assert torch.equal(x, want)  # navigation: o = [p (2), v (2), rest]
+
+
+@pytest.mark.parametrize("critic", ["shared", "separate"])
+def test_inference_only_module_has_no_value_networks(critic):
+    config = build_ppo_config("navigation", "hetgppo", seed=0, model_config={"critic": critic})
     runner = config.env_runner_cls(config=config)
-    assert not hasattr(runner.module["agent_0"], "vf")
-    assert hasattr(runner.module["agent_0"], "pi")
+    agent = runner.module["agent_0"]
+    assert not any(hasattr(agent, a) for a in ("vf", "vf_omega", "vf_psi", "vf_phi"))
+    assert hasattr(agent, "pi") and hasattr(agent, "phi")
 
 
 def test_unknown_model_config_key_is_an_error():
     with pytest.raises(ValueError, match=r"Unknown hetgppo model_config keys \['hiden'\]"):
         build_ppo_config("navigation", "hetgppo", model_config={"hiden": (64,)})
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "shown"),
+    [("critic", "both", r"model_config critic must be one of \['shared', 'separate'\], got 'both'"),
+     ("node_velocity", "yes", r"model_config node_velocity must be true or false, got 'yes'"),
+     ("edge_distance", 1, r"model_config edge_distance must be true or false, got 1"),
+     ("activation", "sigmoidish", r"model_config activation must be one of .*'tanh'.*sigmoidish")],
+)
+@pytest.mark.parametrize("variant", ["hetgppo", "ippo"])
+def test_bad_network_option_is_an_error_naming_the_key(variant, key, value, shown):
+    with pytest.raises(ValueError, match=shown):
+        build_ppo_config("navigation", variant, model_config={key: value})
+
+
+# ---------------------------------------------------------------- the fair IPPO
+
+
+@pytest.mark.parametrize("options", OPTIONS[:2], ids=_options_id)
+def test_ippo_is_hetgppo_without_the_message_mlp(options):
+    """Same seed and settings: identical parameter shapes apart from phi (and vf_phi)."""
+    hetgppo, ippo = _module("hetgppo", options), _module("ippo", options)
+    assert isinstance(ippo, IPPOMultiRLModule)
+    for aid in hetgppo.agent_ids:
+        assert isinstance(ippo[aid], IPPOAgentModule)
+        het = {n: p.shape for n, p in hetgppo[aid].named_parameters()}
+        ind = {n: p.shape for n, p in ippo[aid].named_parameters()}
+        messages = {n for n in het if n.split(".")[0] in ("phi", "vf_phi")}
+        assert messages and not messages & set(ind)
+        assert {n: s for n, s in het.items() if n not in messages} == ind
+
+
+def test_ippo_action_ignores_other_agents_while_hetgppo_hears_neighbours(observations):
+    layout, obs = observations
+    near = _place(layout, obs, [(0.0, 0.0), (0.2, 0.0), (0.0, 0.3)])  # all within 0.45
+    changed = near.clone()
+    changed[:, 1:, 4 : layout.obs_dim] += 1.0  # agents 1 and 2 see other things
+    changed[:, 1:, layout.obs_dim :] += torch.tensor([0.05, -0.05, 0.3, 0.1])  # and move a bit
+    for variant, hears in (("ippo", False), ("hetgppo", True)):
+        module = _module(variant, OPTIONS[1])
+        a, v = _outputs(module, near)
+        a2, v2 = _outputs(module, changed)
+        assert torch.allclose(a[:, 0], a2[:, 0]) is not hears, variant
+        assert torch.allclose(v[:, 0], v2[:, 0]) is not hears, variant
+        assert not torch.allclose(a[:, 1], a2[:, 1])  # its own observation changed
 
 
 def test_bad_comm_radius_is_an_error():

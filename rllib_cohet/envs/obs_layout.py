@@ -15,7 +15,9 @@ line 5). Whether ``o`` starts with the agent's own absolute position and velocit
 (``o[..., 0:4] == [p, v]``, as in all six paper scenarios) is a property of the scenario,
 checked once when the run is built (:func:`rllib_cohet.envs.scenario_probe.probe_scenario`)
 and carried as :attr:`ObsLayout.state_prefix`: where it holds, :meth:`ObsLayout.features`
-drops those dims; where it does not, the whole ``o`` is the node features.
+drops those dims; where it does not, the whole ``o`` is the node features. With
+``keep_velocity`` only the position is dropped and the agent's own velocity stays in x_i, as
+the CoHet authors' code does (HetGPPO's ``node_velocity`` option).
 """
 
 from __future__ import annotations
@@ -50,12 +52,22 @@ class ObsLayout:
     @property
     def trimmed(self) -> int:
         """How many leading dims of ``o`` :meth:`features` drops (P + V or 0)."""
-        return self.pos_dim + self.vel_dim if self.state_prefix else 0
+        return self.trim()
+
+    def trim(self, keep_velocity: bool = False) -> int:
+        """Leading dims of ``o`` dropped from x_i: P + V (P with ``keep_velocity``), or 0."""
+        if not self.state_prefix:
+            return 0
+        return self.pos_dim if keep_velocity else self.pos_dim + self.vel_dim
 
     @property
     def feature_dim(self) -> int:
         """Length of the non-absolute features x_i."""
-        return self.obs_dim - self.trimmed
+        return self.feature_size()
+
+    def feature_size(self, keep_velocity: bool = False) -> int:
+        """Length of x_i: ``D - trim(keep_velocity)``."""
+        return self.obs_dim - self.trim(keep_velocity)
 
     @classmethod
     def from_size(
@@ -68,9 +80,15 @@ class ObsLayout:
         """``[..., size] -> [..., D]``: the scenario's own observation o_i."""
         return obs[..., : self.obs_dim]
 
-    def features(self, obs: torch.Tensor) -> torch.Tensor:
-        """``[..., size] -> [..., D - trimmed]``: the node features x_i = trim(o_i)."""
-        return obs[..., self.trimmed : self.obs_dim]
+    def features(self, obs: torch.Tensor, keep_velocity: bool = False) -> torch.Tensor:
+        """``[..., size] -> [..., D - trimmed]``: the node features x_i = trim(o_i).
+
+        Args:
+            obs: ``[..., size]`` full observations.
+            keep_velocity: Drop only the own position, keeping the scenario's own velocity
+                in x_i (``[..., D - P]`` where ``state_prefix`` holds).
+        """
+        return obs[..., self.trim(keep_velocity) : self.obs_dim]
 
     def position(self, obs: torch.Tensor) -> torch.Tensor:
         """``[..., size] -> [..., P]``: noise-free absolute position p_i."""

@@ -165,7 +165,7 @@ LEGACY_CONFIG_KEYS: dict[str, str] = {
     "model": "cohet.model_config (the per-agent module's settings)",
     "lr_schedule": "config.lr: [[timestep, value], ...]",
     "entropy_coeff_schedule": "config.entropy_coeff: [[timestep, value], ...]",
-    "vf_share_layers": "cohet.model_config (ippo: vf_share_layers; hetgppo has its own critic)",
+    "vf_share_layers": "cohet.model_config (ippo_mlp: vf_share_layers; hetgppo and ippo: critic)",
     "sgd_stepsize": "config.lr",
     "recreate_failed_workers": "config.restart_failed_env_runners",
     "restart_failed_workers": "config.restart_failed_env_runners",
@@ -194,7 +194,7 @@ MANAGED_CONFIG_KEYS: dict[str, str] = {
 
 #: The plugin block ``cohet:``: what ``build_ppo_config`` takes beyond RLlib's keys.
 PLUGIN_KEYS: dict[str, Spec] = {
-    "variant": TEXT,  # hetgppo | ippo | cohet_team | cohet_self (checked by build_ppo_config)
+    "variant": TEXT,  # hetgppo | ippo | ippo_mlp | cohet_team | cohet_self (checked by build_ppo_config)
     "policy": optional(TEXT),  # the policy under a cohet_* variant
     # CoHet settings (cohet_* variants only; defaults and ranges: COHET_DEFAULTS)
     "beta": number(),

@@ -10,17 +10,27 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from rllib_cohet.nn.agent_mlp import ACTIVATIONS, StackedMLP, make_mlp
-from rllib_cohet.nn.comm_graph import CommGraph, build_comm_graph, neighbour_mask, radius_edges
+from rllib_cohet.nn.comm_graph import (
+    CommGraph,
+    build_comm_graph,
+    edge_dim,
+    edge_features,
+    neighbour_mask,
+    radius_edges,
+)
 
 if TYPE_CHECKING:
-    from rllib_cohet.nn.hetgppo_conv import HetGPPOConv
+    from rllib_cohet.nn.hetgppo_conv import HetGPPOConv, SelfOnlyConv
 
 __all__ = [
     "ACTIVATIONS",
     "CommGraph",
     "HetGPPOConv",
+    "SelfOnlyConv",
     "StackedMLP",
     "build_comm_graph",
+    "edge_dim",
+    "edge_features",
     "make_mlp",
     "neighbour_mask",
     "radius_edges",
@@ -28,8 +38,8 @@ __all__ = [
 
 
 def __getattr__(name: str) -> Any:
-    if name == "HetGPPOConv":
-        from rllib_cohet.nn.hetgppo_conv import HetGPPOConv
+    if name in ("HetGPPOConv", "SelfOnlyConv"):
+        from rllib_cohet.nn import hetgppo_conv
 
-        return HetGPPOConv
+        return getattr(hetgppo_conv, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

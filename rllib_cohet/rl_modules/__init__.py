@@ -1,6 +1,20 @@
-"""RLModules: HetGPPO's per-agent module and the MultiRLModule running the joint forward."""
+"""RLModules: HetGPPO's per-agent module and the MultiRLModule running the joint forward.
 
-from rllib_cohet.rl_modules.hetgppo_agent_module import HETGPPO_DEFAULTS, HetGPPOAgentModule
-from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule
+The fair IPPO (:class:`IPPOAgentModule`, :class:`IPPOMultiRLModule`) is the same network and
+joint forward with communication off.
+"""
 
-__all__ = ["HETGPPO_DEFAULTS", "HetGPPOAgentModule", "HetGPPOMultiRLModule"]
+from rllib_cohet.rl_modules.hetgppo_agent_module import (
+    HETGPPO_DEFAULTS,
+    HetGPPOAgentModule,
+    IPPOAgentModule,
+)
+from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule, IPPOMultiRLModule
+
+__all__ = [
+    "HETGPPO_DEFAULTS",
+    "HetGPPOAgentModule",
+    "HetGPPOMultiRLModule",
+    "IPPOAgentModule",
+    "IPPOMultiRLModule",
+]

@@ -6,7 +6,8 @@ The paper's networks for agent i (Sec. 3.2 and Algorithm 1):
 - psi_i and phi_i, the message-passing MLPs of Eq. 1:
   ``h_i = psi_i(z_i) + sum_{j in N_i} phi_i(z_j || e_ij)``;
 - Omega_i, the policy decoder: a diagonal Gaussian over the action, from h_i;
-- Gamma_i, the value decoder: ``V_i = Gamma_i(h_i)`` (Learner only).
+- Gamma_i, the value decoder: ``V_i = Gamma_i(h_i)`` (Learner only); with
+  ``critic: separate`` it reads h_i from a second GNN trunk of the agent's own (Learner only).
 
 The joint, batched forward over all agents lives in
 :class:`~rllib_cohet.rl_modules.hetgppo_multi_rl_module.HetGPPOMultiRLModule`. This module
@@ -18,9 +19,10 @@ neighbour in range (``h_i = psi_i(z_i)``).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch
+from torch import nn
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.apis import InferenceOnlyAPI, ValueFunctionAPI
 from ray.rllib.core.rl_module.torch import TorchRLModule
@@ -28,28 +30,75 @@ from ray.rllib.models.torch.torch_distributions import TorchDiagGaussian
 from ray.rllib.utils.annotations import override
 
 from rllib_cohet.envs.obs_layout import ObsLayout
-from rllib_cohet.nn import make_mlp
+from rllib_cohet.nn import ACTIVATIONS, edge_dim, make_mlp
 
 #: model_config defaults (our choice; the paper gives no sizes). One hidden layer of 128 per
 #: MLP keeps a 45-epoch iteration within budget on 2 cores; the reference code used 2x128
-#: message MLPs.
+#: message MLPs. critic, node_velocity and edge_distance are the CoHet authors' network options
+#: (docs/reference_profile.md); their defaults keep the paper's text and HetGPPO's default.
 HETGPPO_DEFAULTS: dict[str, Any] = {
     "hidden": (128,),  # hidden widths of every MLP (omega, psi, phi, Omega, Gamma)
     "z_dim": 64,  # size of z_i, the message an agent broadcasts
     "h_dim": 64,  # size of h_i, the GNN output both decoders read
-    "activation": "tanh",
+    "activation": "tanh",  # one of rllib_cohet.nn.ACTIVATIONS
     "comm_radius": 0.45,  # communication radius of N_i (overridden per scenario in config)
     # whether the scenario obs starts with the agent's pos, vel (dropped from x_i); checked
     # on the real scenario when the run is built (rllib_cohet.envs.scenario_probe)
     "state_prefix": True,
+    # "shared": Gamma_i reads the policy's h_i (HetGPPO's default); "separate": the value has
+    # its own omega, psi, phi (its own GNN) before Gamma_i (the authors' late scripts).
+    "critic": "shared",
+    "node_velocity": False,  # keep the own velocity in x_i (the paper's text drops it)
+    "edge_distance": False,  # add ||p_j - p_i|| to e_ij (the paper's Eq. 1 has no distance)
 }
+
+#: The accepted values of ``critic``.
+CRITICS = ("shared", "separate")
+
+
+def check_model_config(model_config: dict[str, Any]) -> None:
+    """Raises ValueError, naming the key, unless every given HetGPPO key has a valid value."""
+    unknown = sorted(set(model_config) - set(HETGPPO_DEFAULTS))
+    if unknown:
+        raise ValueError(
+            f"Unknown hetgppo model_config keys {unknown}; valid: {sorted(HETGPPO_DEFAULTS)}."
+        )
+    if "critic" in model_config and model_config["critic"] not in CRITICS:
+        raise ValueError(
+            f"model_config critic must be one of {list(CRITICS)}, got {model_config['critic']!r}."
+        )
+    for key in ("node_velocity", "edge_distance"):
+        if key in model_config and not isinstance(model_config[key], bool):
+            raise ValueError(
+                f"model_config {key} must be true or false, got {model_config[key]!r}."
+            )
+    if "activation" in model_config and model_config["activation"] not in ACTIVATIONS:
+        raise ValueError(
+            f"model_config activation must be one of {sorted(ACTIVATIONS)}, got "
+            f"{model_config['activation']!r}."
+        )
+
+
+class Trunk(NamedTuple):
+    """One agent's GNN before a decoder: encoder omega_i, psi_i and phi_i (``None``: no
+    messages)."""
+
+    omega: nn.Module
+    psi: nn.Module
+    phi: nn.Module | None
 
 
 class HetGPPOAgentModule(TorchRLModule, ValueFunctionAPI, InferenceOnlyAPI):
     """omega_i, psi_i, phi_i, Omega_i and Gamma_i of one agent.
 
-    ``model_config`` keys: see :data:`HETGPPO_DEFAULTS`.
+    ``model_config`` keys: see :data:`HETGPPO_DEFAULTS`. With ``critic: separate`` the value
+    has its own trunk ``vf_omega``, ``vf_psi``, ``vf_phi`` (same sizes), so
+    ``V_i = Gamma_i(h_i^V)`` with h_i^V from Eq. 1 on the value trunk's networks; the policy
+    loss then cannot move the value's parameters, nor the value loss the policy's.
     """
+
+    #: Whether agents exchange messages (phi_i exists). The fair IPPO subclass sets False.
+    message_passing: bool = True
 
     @override(TorchRLModule)
     def setup(self) -> None:
@@ -60,22 +109,47 @@ class HetGPPOAgentModule(TorchRLModule, ValueFunctionAPI, InferenceOnlyAPI):
             self.observation_space.shape[0], state_prefix=bool(cfg["state_prefix"])
         )
         self.comm_radius = float(cfg["comm_radius"])
+        self.critic_mode = cfg["critic"]
+        self.node_velocity = bool(cfg["node_velocity"])
+        self.edge_distance = bool(cfg["edge_distance"])
+        act_dim = self.action_space.shape[0]
+        # Built in this order, so the default (shared critic) draws its initial weights
+        # exactly as before the options existed.
+        self.omega, self.psi, self.phi = self._make_trunk(cfg)
+        self.pi = make_mlp(cfg["h_dim"], cfg["hidden"], 2 * act_dim, cfg["activation"])  # Omega_i
+        if not self.inference_only:
+            if self.critic_mode == "separate":
+                self.vf_omega, self.vf_psi, self.vf_phi = self._make_trunk(cfg)
+            self.vf = make_mlp(cfg["h_dim"], cfg["hidden"], 1, cfg["activation"])  # Gamma_i
+
+    def _make_trunk(self, cfg: dict[str, Any]) -> Trunk:
+        """omega_i, psi_i and (with message passing) phi_i, as the model config sizes them."""
         hidden, act = tuple(cfg["hidden"]), cfg["activation"]
         z_dim, h_dim = cfg["z_dim"], cfg["h_dim"]
-        edge_dim = self.layout.pos_dim + self.layout.vel_dim
-        act_dim = self.action_space.shape[0]
-        self.omega = make_mlp(self.layout.feature_dim, hidden, z_dim, act, activate_last=True)
-        self.psi = make_mlp(z_dim, hidden, h_dim, act)
-        self.phi = make_mlp(z_dim + edge_dim, hidden, h_dim, act)
-        self.pi = make_mlp(h_dim, hidden, 2 * act_dim, act)  # Omega_i: mean and log-std
-        if not self.inference_only:
-            self.vf = make_mlp(h_dim, hidden, 1, act)  # Gamma_i
+        x_dim = self.layout.feature_size(self.node_velocity)
+        e_dim = edge_dim(self.layout.pos_dim, self.layout.vel_dim, self.edge_distance)
+        omega = make_mlp(x_dim, hidden, z_dim, act, activate_last=True)
+        psi = make_mlp(z_dim, hidden, h_dim, act)
+        phi = make_mlp(z_dim + e_dim, hidden, h_dim, act) if self.message_passing else None
+        return Trunk(omega, psi, phi)
+
+    def trunk(self, part: str = "policy") -> Trunk:
+        """The networks computing the h_i that ``part`` ("policy" or "value") decodes."""
+        if part == "value" and self.critic_mode == "separate":
+            return Trunk(self.vf_omega, self.vf_psi, self.vf_phi)
+        if part not in ("policy", "value"):
+            raise ValueError(f"trunk part must be 'policy' or 'value', got {part!r}")
+        return Trunk(self.omega, self.psi, self.phi)
 
     # ---------------------------------------------------------------- decentralised agent
 
+    def node_features(self, obs: torch.Tensor) -> torch.Tensor:
+        """x_i: ``[..., S] -> [..., X]`` (absolute position trimmed; velocity per option)."""
+        return self.layout.features(obs, keep_velocity=self.node_velocity)
+
     def embed(self, obs: torch.Tensor) -> torch.Tensor:
         """``z_i = omega_i(x_i)``: ``[..., S] -> [..., Z]`` (the message this agent sends)."""
-        return self.omega(self.layout.features(obs))
+        return self.omega(self.node_features(obs))
 
     def aggregate(
         self, z_i: torch.Tensor, z_j: torch.Tensor, e_ij: torch.Tensor, mask: torch.Tensor
@@ -85,7 +159,8 @@ class HetGPPOAgentModule(TorchRLModule, ValueFunctionAPI, InferenceOnlyAPI):
         Args:
             z_i: ``[B, Z]`` own embedding.
             z_j: ``[B, K, Z]`` embeddings received from K other agents.
-            e_ij: ``[B, K, P + V]`` their position and velocity relative to this agent.
+            e_ij: ``[B, K, E_d]`` their relative position (and distance, with
+                ``edge_distance``) and velocity (:func:`rllib_cohet.nn.edge_features`).
             mask: ``[B, K]`` bool, which of the K are neighbours (within ``comm_radius``).
 
         Returns:
@@ -107,10 +182,10 @@ class HetGPPOAgentModule(TorchRLModule, ValueFunctionAPI, InferenceOnlyAPI):
     ) -> torch.Tensor:
         """``V_i = Gamma_i(h_i)``: ``[B, H] -> [B]``.
 
-        ``h_i`` depends on the neighbours, so it must come from the joint forward: as
-        ``embeddings`` (the loss passes the train forward's) or as the batch's
-        ``Columns.EMBEDDINGS`` column (written before GAE by
-        :class:`~rllib_cohet.connectors.AddJointEmbeddings`).
+        ``h_i`` (the value trunk's: the policy's with a shared critic) depends on the
+        neighbours, so it must come from the joint forward: as ``embeddings`` (the loss passes
+        the train forward's) or as the batch's ``Columns.EMBEDDINGS`` column (written before
+        GAE by :class:`~rllib_cohet.connectors.AddJointEmbeddings`).
         """
         if embeddings is None:
             if Columns.EMBEDDINGS not in batch:
@@ -123,7 +198,7 @@ class HetGPPOAgentModule(TorchRLModule, ValueFunctionAPI, InferenceOnlyAPI):
 
     @override(InferenceOnlyAPI)
     def get_non_inference_attributes(self) -> list[str]:
-        return ["vf"]
+        return ["vf", "vf_omega", "vf_psi", "vf_phi"] if self.critic_mode == "separate" else ["vf"]
 
     @override(TorchRLModule)
     def get_train_action_dist_cls(self) -> type[TorchDiagGaussian]:
@@ -136,3 +211,22 @@ class HetGPPOAgentModule(TorchRLModule, ValueFunctionAPI, InferenceOnlyAPI):
     @override(TorchRLModule)
     def get_inference_action_dist_cls(self) -> type[TorchDiagGaussian]:
         return TorchDiagGaussian
+
+
+class IPPOAgentModule(HetGPPOAgentModule):
+    """The fair IPPO agent: the HetGPPO network with communication off.
+
+    Same omega_i, psi_i, Omega_i, Gamma_i (same sizes, node features and critic option) but no
+    phi_i: ``h_i = psi_i(z_i)`` from the agent's own features only (Eq. 1 with ``N_i`` always
+    empty), as the CoHet authors' IPPO baseline. Run jointly by
+    :class:`~rllib_cohet.rl_modules.IPPOMultiRLModule`.
+    """
+
+    message_passing = False
+
+    @override(HetGPPOAgentModule)
+    def aggregate(
+        self, z_i: torch.Tensor, z_j: torch.Tensor, e_ij: torch.Tensor, mask: torch.Tensor
+    ) -> torch.Tensor:
+        """``h_i = psi_i(z_i)``: whatever this agent receives is ignored."""
+        return self.psi(z_i)

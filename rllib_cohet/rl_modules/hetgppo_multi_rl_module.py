@@ -24,12 +24,17 @@ from ray.rllib.core.rl_module.multi_rl_module import MultiRLModule
 from ray.rllib.utils.annotations import override
 
 from rllib_cohet.envs.vmas_batch import agent_index
-from rllib_cohet.nn import HetGPPOConv, StackedMLP
+from rllib_cohet.nn import HetGPPOConv, SelfOnlyConv, StackedMLP
 from rllib_cohet.rl_modules.hetgppo_agent_module import HetGPPOAgentModule
 
 
 class HetGPPOMultiRLModule(MultiRLModule):
-    """All agents' :class:`HetGPPOAgentModule` s, run jointly."""
+    """All agents' :class:`HetGPPOAgentModule` s, run jointly.
+
+    With ``critic: separate`` the train forward also runs every agent's value trunk (a second
+    joint Eq. 1 with the value's own omega, psi, phi) and returns its h_i as
+    ``Columns.EMBEDDINGS``, the input of ``Gamma_i``.
+    """
 
     @override(MultiRLModule)
     def setup(self) -> None:
@@ -42,51 +47,72 @@ class HetGPPOMultiRLModule(MultiRLModule):
         if not self.agent_ids:
             raise ValueError("HetGPPOMultiRLModule needs a HetGPPOAgentModule per agent.")
         modules = [self._rl_modules[aid] for aid in self.agent_ids]
-        layouts = {m.layout for m in modules}
-        radii = {m.comm_radius for m in modules}
-        if len(layouts) != 1 or len(radii) != 1:
+        shared = {(m.layout, m.comm_radius, m.node_velocity, m.edge_distance) for m in modules}
+        if len(shared) != 1:
             raise ValueError(
-                f"All agents must share one observation layout and comm_radius; got "
-                f"{layouts} and {radii}."
+                "All agents must share one observation layout, comm_radius, node_velocity and "
+                f"edge_distance; got {sorted(shared, key=str)}."
             )
-        (self.layout,) = layouts
-        (self.comm_radius,) = radii
-        self.conv = HetGPPOConv()
+        ((self.layout, self.comm_radius, self.node_velocity, edge_distance),) = shared
+        self.conv = self.make_conv(edge_distance)
+
+    def make_conv(self, edge_distance: bool) -> torch.nn.Module:
+        """The aggregation of Eq. 1 (the fair IPPO's subclass returns one without messages)."""
+        return HetGPPOConv(edge_distance=edge_distance)
+
+    def _stack(self, batch: dict[str, dict[str, Any]]) -> torch.Tensor:
+        """``[B, n, S]``: every agent's observations, in agent order (rows aligned)."""
+        missing = [aid for aid in self.agent_ids if aid not in batch]
+        if missing:
+            raise ValueError(f"The joint forward needs every agent's batch; missing {missing}.")
+        return torch.stack([batch[aid][Columns.OBS] for aid in self.agent_ids], dim=1)
+
+    def _trunk_output(self, obs: torch.Tensor, part: str) -> torch.Tensor:
+        """``[B, n, S] -> [B, n, H]``: Eq. 1 on every agent's ``part`` ("policy"/"value") trunk."""
+        trunks = [self._rl_modules[aid].trunk(part) for aid in self.agent_ids]
+        omega = StackedMLP.from_mlps([t.omega for t in trunks])
+        x = self.layout.features(obs, keep_velocity=self.node_velocity)
+        phi = [t.phi for t in trunks]
+        return self.conv(
+            omega(x),  # z_i = omega_i(x_i)
+            self.layout.position(obs),
+            self.layout.velocity(obs),
+            self.comm_radius,
+            psi=StackedMLP.from_mlps([t.psi for t in trunks]),
+            phi=None if phi[0] is None else StackedMLP.from_mlps(phi),
+        )
+
+    @property
+    def separate_critic(self) -> bool:
+        """Whether the value reads its own trunk's h_i (``critic: separate``)."""
+        return self._rl_modules[self.agent_ids[0]].critic_mode == "separate"
 
     def joint_embeddings(self, batch: dict[str, dict[str, Any]]) -> torch.Tensor:
-        """``h``, ``[B, n, H]``: Eq. 1 for every agent of every row.
+        """``h``, ``[B, n, H]``: Eq. 1 for every agent of every row (the policy's trunk).
 
         Args:
             batch: ``{agent_id: {Columns.OBS: [B, S]}}`` for every agent, rows aligned.
         """
-        missing = [aid for aid in self.agent_ids if aid not in batch]
-        if missing:
-            raise ValueError(f"The joint forward needs every agent's batch; missing {missing}.")
-        obs = torch.stack([batch[aid][Columns.OBS] for aid in self.agent_ids], dim=1)
-        modules = [self._rl_modules[aid] for aid in self.agent_ids]
-        omega = StackedMLP.from_mlps([m.omega for m in modules])
-        z = omega(self.layout.features(obs))  # z_i = omega_i(x_i)
-        return self.conv(
-            z,
-            self.layout.position(obs),
-            self.layout.velocity(obs),
-            self.comm_radius,
-            psi=StackedMLP.from_mlps([m.psi for m in modules]),
-            phi=StackedMLP.from_mlps([m.phi for m in modules]),
-        )
+        return self._trunk_output(self._stack(batch), "policy")
+
+    def joint_value_embeddings(self, batch: dict[str, dict[str, Any]]) -> torch.Tensor:
+        """``[B, n, H]``: the h_i that ``Gamma_i`` reads (the policy's, unless separate)."""
+        return self._trunk_output(self._stack(batch), "value")
 
     def _joint_forward(
         self, batch: dict[str, dict[str, Any]], *, embeddings: bool
     ) -> dict[str, dict[str, Any]]:
-        """Action distribution inputs per agent (and h_i as ``EMBEDDINGS`` if asked)."""
-        h = self.joint_embeddings(batch)
+        """Action distribution inputs per agent (and the value's h_i as ``EMBEDDINGS``)."""
+        obs = self._stack(batch)
+        h = self._trunk_output(obs, "policy")
         pi = StackedMLP.from_mlps([self._rl_modules[aid].pi for aid in self.agent_ids])
         dist_inputs = pi(h)  # Omega_i(h_i)
         out = {aid: {Columns.ACTION_DIST_INPUTS: dist_inputs[:, k]}
                for k, aid in enumerate(self.agent_ids)}
         if embeddings:  # the loss's value estimate Gamma_i(h_i) reads them
+            h_v = self._trunk_output(obs, "value") if self.separate_critic else h
             for k, aid in enumerate(self.agent_ids):
-                out[aid][Columns.EMBEDDINGS] = h[:, k]
+                out[aid][Columns.EMBEDDINGS] = h_v[:, k]
         return out
 
     @override(MultiRLModule)
@@ -106,3 +132,16 @@ class HetGPPOMultiRLModule(MultiRLModule):
             out[mid] = self._rl_modules[mid].forward_train(batch[mid], **kwargs)
         return out
 
+
+
+class IPPOMultiRLModule(HetGPPOMultiRLModule):
+    """The fair IPPO: all agents' :class:`IPPOAgentModule` s, run jointly, without messages.
+
+    The same batched forward as HetGPPO (stacked per-agent MLPs, one call for all agents),
+    with Eq. 1's aggregation replaced by ``h_i = psi_i(z_i)``
+    (:class:`~rllib_cohet.nn.SelfOnlyConv`): no agent's output depends on another's input.
+    """
+
+    @override(HetGPPOMultiRLModule)
+    def make_conv(self, edge_distance: bool) -> torch.nn.Module:
+        return SelfOnlyConv()
