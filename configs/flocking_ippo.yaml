@@ -1,5 +1,6 @@
 # VMAS flocking: agents flock around a landmark among random obstacles; collisions are penalised.
-# IPPO (independent per-agent MLP policies, no communication): the paper's second baseline.
+# IPPO (the HetGPPO agent network with communication off): the paper's second baseline.
+# RLlib's default MLP module instead: --set cohet.variant=ippo_mlp.
 # Everything else is shared: base/defaults.yaml and the defaults in rllib_cohet/config.py.
 flocking_ippo:
   base: base/defaults.yaml

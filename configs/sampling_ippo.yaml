@@ -1,5 +1,6 @@
 # VMAS sampling: agents with lidars of different ranges collect one-time rewards on a grid.
-# IPPO (independent per-agent MLP policies, no communication): the paper's second baseline.
+# IPPO (the HetGPPO agent network with communication off): the paper's second baseline.
+# RLlib's default MLP module instead: --set cohet.variant=ippo_mlp.
 # Everything else is shared: base/defaults.yaml and the defaults in rllib_cohet/config.py.
 sampling_ippo:
   base: base/defaults.yaml

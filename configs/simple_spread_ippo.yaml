@@ -1,5 +1,6 @@
 # MPE simple spread: agents cover distinct landmarks and avoid collisions.
-# IPPO (independent per-agent MLP policies, no communication): the paper's second baseline.
+# IPPO (the HetGPPO agent network with communication off): the paper's second baseline.
+# RLlib's default MLP module instead: --set cohet.variant=ippo_mlp.
 # Everything else is shared: base/defaults.yaml and the defaults in rllib_cohet/config.py.
 simple_spread_ippo:
   base: base/defaults.yaml

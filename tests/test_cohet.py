@@ -94,8 +94,8 @@ def test_dynamics_models_are_checkpointed_and_never_on_env_runners(ray_session, 
 
 @pytest.mark.parametrize(
     ("variant", "policy"),
-    [("cohet_team", "hetgppo"), ("cohet_self", "hetgppo"), ("cohet_team", "ippo"),
-     ("cohet_self", "ippo")],
+    [("cohet_team", "hetgppo"), ("cohet_self", "hetgppo"), ("cohet_team", "ippo_mlp"),
+     ("cohet_self", "ippo_mlp"), ("cohet_team", "ippo")],
 )
 def test_trains_two_iterations_on_sampling(ray_session, variant, policy):
     algo = _algo(variant, policy, scenario="sampling")

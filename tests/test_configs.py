@@ -22,12 +22,20 @@ SCENARIO_OF_FILE = {
 }
 VARIANT_OF_FILE = {"team": "cohet_team", "self": "cohet_self", "hetgppo": "hetgppo", "ippo": "ippo"}
 EXPERIMENT_FILES = sorted(p for p in CONFIGS.glob("*.yaml") if p.stem != "smoke")
+#: The reference profile (the authors' settings): one folder, its bases in reference/base/.
+REFERENCE_FILES = sorted(CONFIGS.glob("reference/*.yaml"))
 
 
 def test_every_scenario_and_variant_has_a_config():
     expected = {f"{s}_{v}.yaml" for s, v in itertools.product(SCENARIO_OF_FILE, VARIANT_OF_FILE)}
     assert {p.name for p in EXPERIMENT_FILES} == expected
     assert (CONFIGS / "sampling_team.yaml").is_file()
+    assert {p.name for p in REFERENCE_FILES} == expected
+    every_yaml = {p.relative_to(CONFIGS) for p in CONFIGS.rglob("*.y*ml")}
+    bases = {p for p in every_yaml if p.parts[-2:-1] == ("base",)}
+    assert every_yaml - bases == {*(p.relative_to(CONFIGS) for p in EXPERIMENT_FILES),
+                                  *(p.relative_to(CONFIGS) for p in REFERENCE_FILES),
+                                  Path("smoke.yaml")}  # no experiment file goes untested
 
 
 @pytest.mark.parametrize("path", EXPERIMENT_FILES, ids=lambda p: p.stem)
@@ -38,7 +46,8 @@ def test_config_builds_what_its_name_says(path: Path):
     from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
 
     from rllib_cohet.config import COHET_DEFAULTS, DEFAULT_COMM_RADIUS, PPO_DEFAULTS
-    from rllib_cohet.rl_modules.hetgppo_agent_module import HetGPPOAgentModule
+    from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
+    from rllib_cohet.rl_modules import HetGPPOAgentModule, IPPOAgentModule
 
     scenario_part, variant_part = path.stem.rsplit("_", 1)
     scenario, variant = SCENARIO_OF_FILE[scenario_part], VARIANT_OF_FILE[variant_part]
@@ -63,12 +72,72 @@ def test_config_builds_what_its_name_says(path: Path):
     else:
         assert cohet is None and "cohet_dynamics" not in specs
     agents = [s for mid, s in specs.items() if mid.startswith("agent_")]
-    if variant == "ippo":
+    if variant == "ippo_mlp":
         assert config.learner_class is PPOTorchLearner
         assert all(s.module_class is DefaultPPOTorchRLModule for s in agents)  # RLlib's MLP
+    elif variant == "ippo":  # the HetGPPO network with communication off
+        assert config.learner_class is HetGPPOLearner
+        assert all(s.module_class is IPPOAgentModule for s in agents)
+        assert all("comm_radius" not in (s.model_config or {}) for s in agents)
     else:
         assert all(s.module_class is HetGPPOAgentModule for s in agents)
         assert all(s.model_config["comm_radius"] == DEFAULT_COMM_RADIUS[scenario] for s in agents)
+
+
+#: The authors' settings per scenario (docs/reference_profile.md): comm radius, epochs,
+#: kl_coeff, entropy_coeff, grad_clip, activation, (beta, beta_mode).
+REFERENCE = {
+    "flocking": (0.75, 45, 0.0, 0.0, 40, "tanh", (20, "percent")),
+    "navigation": (0.75, 40, 0.01, 0.01, None, "relu", (20, "percent")),
+    "reverse_transport": (0.75, 40, 0.01, 0.01, None, "relu", (100, "plain")),
+    "sampling": (0.5, 45, 0.01, 0.0, 40, "tanh", (20, "percent")),
+    "joint_passage": (0.75, 40, 0.01, 0.0, 40, "tanh", (20, "percent")),
+    "mpe/simple_spread": (0.45, 40, 0.01, 0.01, None, "relu", (20, "percent")),
+}
+
+
+@pytest.mark.parametrize("path", REFERENCE_FILES, ids=lambda p: p.stem)
+def test_reference_config_sets_the_authors_values(path: Path):
+    import math
+
+    from rllib_cohet.config import COHET_DEFAULTS
+
+    scenario_part, variant_part = path.stem.rsplit("_", 1)
+    scenario, variant = SCENARIO_OF_FILE[scenario_part], VARIANT_OF_FILE[variant_part]
+    exp = load_experiment(path)
+    assert (exp.name, exp.scenario, exp.variant) == (f"reference_{path.stem}", scenario, variant)
+    config = build_config(exp)
+    radius, epochs, kl, entropy, clip, activation, (beta, mode) = REFERENCE[scenario]
+    assert (config.lr, config.gamma, config.lambda_, config.clip_param) == (5e-5, 0.99, 0.9, 0.2)
+    assert math.isinf(config.vf_clip_param) and config.vf_loss_coeff == 1.0
+    assert (config.train_batch_size_per_learner, config.minibatch_size) == (60000, 4096)
+    assert (config.num_epochs, config.kl_coeff, config.entropy_coeff) == (epochs, kl, entropy)
+    assert config.use_kl_loss is (kl > 0) and config.grad_clip == clip
+    assert config.env_config["heterogeneity"] == "none"
+    specs = config.rl_module_spec.rl_module_specs
+    for mid, spec in specs.items():
+        if mid.startswith("agent_"):
+            assert spec.model_config["critic"] == "separate"
+            assert spec.model_config["node_velocity"] and spec.model_config["edge_distance"]
+            assert spec.model_config["activation"] == activation
+            assert spec.model_config.get("comm_radius", radius) == radius
+    cohet = config.learner_config_dict.get("cohet")
+    if variant.startswith("cohet_"):
+        assert cohet["comm_radius"] == radius and cohet["error"] == "mse"
+        if "beta_mode" in COHET_DEFAULTS:
+            assert (cohet["beta"], cohet["beta_mode"]) == (beta, mode)
+        elif mode == "plain":
+            assert cohet["beta"] == beta
+
+
+def test_reference_values_name_their_source():
+    """Every line of the reference profile that sets a value says where it comes from."""
+    for path in sorted((CONFIGS / "reference").rglob("*.yaml")):
+        for number, line in enumerate(path.read_text().splitlines(), 1):
+            key, colon, value = line.partition(":")
+            sets_value = colon and value.strip() and not line.lstrip().startswith("#")
+            if sets_value and key.strip() not in ("base", "env") and not key[0].isalpha():
+                assert "#" in value, f"{path.name}:{number} has no source comment: {line!r}"
 
 
 def test_smoke_config_trains_one_iteration(ray_session):

@@ -1,4 +1,8 @@
-"""PPO with RLlib's default per-agent modules (IPPO) trains through the batched EnvRunner."""
+"""Both IPPOs train through the batched EnvRunner.
+
+``ippo_mlp``: PPO with RLlib's default per-agent modules; ``ippo``: the HetGPPO agent network
+with communication off, run jointly (one small iteration on every scenario).
+"""
 
 import math
 
@@ -16,10 +20,10 @@ def _weights(module):
 
 
 @pytest.mark.parametrize("num_env_runners", [0, 1], ids=["local", "remote"])
-def test_ippo_trains_two_iterations_on_navigation(ray_session, num_env_runners):
+def test_ippo_mlp_trains_two_iterations_on_navigation(ray_session, num_env_runners):
     config = build_ppo_config(
         "navigation",
-        "ippo",
+        "ippo_mlp",
         env_config={"max_steps": 10},
         num_env_runners=num_env_runners,
         num_envs_per_env_runner=30,
@@ -56,3 +60,35 @@ def test_ippo_trains_two_iterations_on_navigation(ray_session, num_env_runners):
             np.testing.assert_allclose(np.asarray(synced[key]), np.asarray(value), atol=1e-7)
     finally:
         algo.stop()
+
+
+SCENARIOS = ["flocking", "navigation", "reverse_transport", "sampling", "joint_passage",
+             "mpe/simple_spread"]
+
+
+@pytest.mark.parametrize("scenario", SCENARIOS)
+def test_fair_ippo_trains_one_iteration(ray_session, scenario):
+    """The authors' network options (separate critic, velocity, distance) on every scenario."""
+    config = build_ppo_config(
+        scenario, "ippo", env_config={"max_steps": 10}, num_envs_per_env_runner=30,
+        training={"train_batch_size_per_learner": 300, "minibatch_size": 150, "num_epochs": 1},
+        model_config={"critic": "separate", "node_velocity": True, "edge_distance": True},
+        seed=0,
+    )
+    algo = config.build_algo()
+    try:
+        module = algo.learner_group._learner.module
+        before = _weights(module["agent_0"])
+        result = algo.train()
+        after = _weights(module["agent_0"])
+    finally:
+        algo.stop()
+    runners = result["env_runners"]
+    print(f"{scenario}: team return {runners['team_episode_return_mean']:.3f}")
+    assert runners["num_env_steps_sampled_lifetime"] == 300
+    assert 0 < runners["episode_len_mean"] <= 10  # (reverse_transport may end earlier)
+    assert math.isfinite(runners["team_episode_return_mean"])
+    for aid, learner in result["learners"].items():
+        if aid.startswith("agent_"):
+            assert np.isfinite(learner["policy_loss"]) and np.isfinite(learner["vf_loss"])
+    assert not torch.allclose(before, after)

@@ -1,0 +1,8 @@
+# HetGPPO: per-agent GNN policies (Eq. 1).
+# Reference profile (docs/reference_profile.md), flocking; everything else is in
+# base/flocking.yaml and base/common.yaml.
+reference_flocking_hetgppo:
+  base: base/flocking.yaml
+  cohet:
+    variant: hetgppo  # this file's variant
+    comm_radius: 0.75  # authors' late flocking script

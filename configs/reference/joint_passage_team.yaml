@@ -1,0 +1,7 @@
+# CoHet_team: r_int from the neighbours' dynamics models, on HetGPPO.
+# Reference profile (docs/reference_profile.md), joint_passage; everything else is in
+# base/joint_passage_cohet.yaml and base/common.yaml.
+reference_joint_passage_team:
+  base: base/joint_passage_cohet.yaml
+  cohet:
+    variant: cohet_team  # this file's variant

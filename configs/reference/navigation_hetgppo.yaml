@@ -1,0 +1,8 @@
+# HetGPPO: per-agent GNN policies (Eq. 1).
+# Reference profile (docs/reference_profile.md), navigation; everything else is in
+# base/navigation.yaml and base/common.yaml.
+reference_navigation_hetgppo:
+  base: base/navigation.yaml
+  cohet:
+    variant: hetgppo  # this file's variant
+    comm_radius: 0.75  # authors' late navigation script

@@ -1,0 +1,7 @@
+# IPPO: the HetGPPO agent network with communication off (the authors' IPPO).
+# Reference profile (docs/reference_profile.md), navigation; everything else is in
+# base/navigation.yaml and base/common.yaml.
+reference_navigation_ippo:
+  base: base/navigation.yaml
+  cohet:
+    variant: ippo  # this file's variant

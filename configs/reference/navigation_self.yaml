@@ -1,0 +1,7 @@
+# CoHet_self: r_int from the agent's own dynamics model, on HetGPPO.
+# Reference profile (docs/reference_profile.md), navigation; everything else is in
+# base/navigation_cohet.yaml and base/common.yaml.
+reference_navigation_self:
+  base: base/navigation_cohet.yaml
+  cohet:
+    variant: cohet_self  # this file's variant

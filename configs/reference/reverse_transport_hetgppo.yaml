@@ -1,0 +1,8 @@
+# HetGPPO: per-agent GNN policies (Eq. 1).
+# Reference profile (docs/reference_profile.md), reverse_transport; everything else is in
+# base/reverse_transport.yaml and base/common.yaml.
+reference_reverse_transport_hetgppo:
+  base: base/reverse_transport.yaml
+  cohet:
+    variant: hetgppo  # this file's variant
+    comm_radius: 0.75  # authors' late reverse transport script

@@ -1,0 +1,7 @@
+# CoHet_team: r_int from the neighbours' dynamics models, on HetGPPO.
+# Reference profile (docs/reference_profile.md), reverse_transport; everything else is in
+# base/reverse_transport_cohet.yaml and base/common.yaml.
+reference_reverse_transport_team:
+  base: base/reverse_transport_cohet.yaml
+  cohet:
+    variant: cohet_team  # this file's variant

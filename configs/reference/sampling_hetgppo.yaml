@@ -1,0 +1,8 @@
+# HetGPPO: per-agent GNN policies (Eq. 1).
+# Reference profile (docs/reference_profile.md), sampling; everything else is in
+# base/sampling.yaml and base/common.yaml.
+reference_sampling_hetgppo:
+  base: base/sampling.yaml
+  cohet:
+    variant: hetgppo  # this file's variant
+    comm_radius: 0.5  # authors' late sampling script

@@ -1,0 +1,7 @@
+# IPPO: the HetGPPO agent network with communication off (the authors' IPPO).
+# Reference profile (docs/reference_profile.md), sampling; everything else is in
+# base/sampling.yaml and base/common.yaml.
+reference_sampling_ippo:
+  base: base/sampling.yaml
+  cohet:
+    variant: ippo  # this file's variant

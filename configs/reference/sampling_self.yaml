@@ -1,0 +1,7 @@
+# CoHet_self: r_int from the agent's own dynamics model, on HetGPPO.
+# Reference profile (docs/reference_profile.md), sampling; everything else is in
+# base/sampling_cohet.yaml and base/common.yaml.
+reference_sampling_self:
+  base: base/sampling_cohet.yaml
+  cohet:
+    variant: cohet_self  # this file's variant

@@ -1,0 +1,7 @@
+# CoHet_team: r_int from the neighbours' dynamics models, on HetGPPO.
+# Reference profile (docs/reference_profile.md), sampling; everything else is in
+# base/sampling_cohet.yaml and base/common.yaml.
+reference_sampling_team:
+  base: base/sampling_cohet.yaml
+  cohet:
+    variant: cohet_team  # this file's variant

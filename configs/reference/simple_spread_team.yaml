@@ -1,0 +1,7 @@
+# CoHet_team: r_int from the neighbours' dynamics models, on HetGPPO.
+# Reference profile (docs/reference_profile.md), simple_spread; everything else is in
+# base/simple_spread_cohet.yaml and base/common.yaml.
+reference_simple_spread_team:
+  base: base/simple_spread_cohet.yaml
+  cohet:
+    variant: cohet_team  # this file's variant
