@@ -194,7 +194,7 @@ MANAGED_CONFIG_KEYS: dict[str, str] = {
 
 #: The plugin block ``cohet:``: what ``build_ppo_config`` takes beyond RLlib's keys.
 PLUGIN_KEYS: dict[str, Spec] = {
-    "variant": TEXT,  # hetgppo | ippo | ippo_mlp | cohet_team | cohet_self (checked by build_ppo_config)
+    "variant": TEXT,  # hetgppo | ippo | ippo_mlp | cohet_team | cohet_self (checked later)
     "policy": optional(TEXT),  # the policy under a cohet_* variant
     # CoHet settings (cohet_* variants only; defaults and ranges: COHET_DEFAULTS)
     "beta": number(),

@@ -80,8 +80,7 @@ def check_model_config(model_config: dict[str, Any]) -> None:
 
 
 class Trunk(NamedTuple):
-    """One agent's GNN before a decoder: encoder omega_i, psi_i and phi_i (``None``: no
-    messages)."""
+    """One agent's GNN in front of a decoder: omega_i, psi_i and phi_i (``None``: no messages)."""
 
     omega: nn.Module
     psi: nn.Module
