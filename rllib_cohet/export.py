@@ -2,7 +2,8 @@
 
 HetGPPO runs decentralised: at each step agent i computes the message it broadcasts,
 ``z_i = omega_i(x_i)``, receives its neighbours' messages z_j and measures their position and
-velocity relative to itself, ``e_ij = (p_j - p_i) || (v_j - v_i)``, and acts on
+velocity relative to itself, ``e_ij = (p_j - p_i) || (v_j - v_i)`` (with the module's
+``edge_distance`` option ``(p_j - p_i) || ||p_j - p_i|| || (v_j - v_i)``), and acts on
 ``h_i = psi_i(z_i) + sum_{j in N_i} phi_i(z_j || e_ij)`` (Eq. 1) with its own Omega_i. The file
 holds only agent i's networks (omega_i, psi_i, phi_i, Omega_i; no critic, no other agent) and
 two methods, traced from the agent module's public pieces (:meth:`embed`, :meth:`aggregate`,
@@ -10,7 +11,7 @@ two methods, traced from the agent module's public pieces (:meth:`embed`, :meth:
 
 ``message(obs [B, S]) -> z_i [B, Z]``
     The message to broadcast this step.
-``forward(obs [B, S], z_j [B, K, Z], e_ij [B, K, P+V], mask [B, K] bool) -> (action [B, A], z_i [B, Z])``
+``forward(obs [B, S], z_j [B, K, Z], e_ij [B, K, E], mask [B, K] bool) -> (action [B, A], z_i [B, Z])``
     The deterministic action (the Gaussian's mean, mapped to the env's bounds as RLlib does:
     ``normalize_actions`` / ``clip_actions``) and the message. ``K`` may be any number,
     including 0; ``mask`` says which of the K are neighbours (within ``comm_radius``).
@@ -37,6 +38,7 @@ import torch
 from torch import nn
 
 from rllib_cohet.experiment import ExperimentError
+from rllib_cohet.nn.comm_graph import edge_dim as edge_size
 
 #: Where a checkpoint keeps the learner's per-module states.
 MODULES_DIR = Path("learner_group") / "learner" / "rl_module"
@@ -150,7 +152,8 @@ def export_agent(checkpoint: str | Path, agent: str, out: str | Path) -> Export:
     B, K = 2, 3
     obs = torch.randn(B, layout.size)
     z_dim = deployed.message(obs).shape[-1]
-    edge_dim = layout.pos_dim + layout.vel_dim
+    distance = bool(getattr(module, "edge_distance", False))
+    edge_dim = edge_size(layout.pos_dim, layout.vel_dim, distance)
     example = (obs, torch.randn(B, K, z_dim), torch.randn(B, K, edge_dim),
                torch.tensor([[True, False, True], [False, False, False]]))
     with torch.no_grad():
@@ -160,10 +163,12 @@ def export_agent(checkpoint: str | Path, agent: str, out: str | Path) -> Export:
         "agent": agent,
         "signature": {
             "message": "obs [B, S] -> z_i [B, Z]",
-            "forward": "obs [B, S], z_j [B, K, Z], e_ij [B, K, P+V] = (p_j - p_i) || "
-                       "(v_j - v_i), mask [B, K] bool -> action [B, A], z_i [B, Z]",
+            "forward": f"obs [B, S], z_j [B, K, Z], e_ij [B, K, {edge_dim}] = (p_j - p_i) || "
+                       f"{'||p_j - p_i|| || ' if distance else ''}(v_j - v_i), mask [B, K] "
+                       "bool -> action [B, A], z_i [B, Z]",
         },
         "obs_size": layout.size, "z_dim": int(z_dim), "edge_dim": edge_dim,
+        "edge_distance": distance,
         "action_dim": int(space.shape[0]),
         "position": [layout.obs_dim, layout.obs_dim + layout.pos_dim],
         "velocity": [layout.obs_dim + layout.pos_dim, layout.size],

@@ -5,8 +5,7 @@ base: joint_passage.yaml
 cohet:
   comm_radius: 0.75  # authors' late joint passage script (the GNN's and N_i's)
   error: mse  # authors' scripts: mean squared error over the observation dims
-  # TODO(issue-11): uncomment once cohet.beta_mode and cohet.dynamics_loss_dims are on main.
-  # beta: 20  # authors' late joint passage script
+  beta: 20  # authors' late joint passage script
   # percent: beta r_int scaled to at most 20% of the agent's largest |r_ext|
-  # beta_mode: percent  # authors' late joint passage script
-  # dynamics_loss_dims: null  # authors' late joint passage script: every observation dim
+  beta_mode: percent  # authors' late joint passage script
+  dynamics_loss_dims: null  # authors' late joint passage script: every observation dim

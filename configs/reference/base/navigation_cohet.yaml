@@ -5,8 +5,7 @@ base: navigation.yaml
 cohet:
   comm_radius: 0.75  # authors' late navigation script (the GNN's and N_i's)
   error: mse  # authors' scripts: mean squared error over the observation dims
-  # TODO(issue-11): uncomment once cohet.beta_mode and cohet.dynamics_loss_dims are on main.
-  # beta: 20  # authors' late navigation script
+  beta: 20  # authors' late navigation script
   # percent: beta r_int scaled to at most 20% of the agent's largest |r_ext|
-  # beta_mode: percent  # authors' late navigation script
-  # dynamics_loss_dims: [0, 6]  # authors' late navigation script: f_i fits obs dims 0-5 only
+  beta_mode: percent  # authors' late navigation script
+  dynamics_loss_dims: [0, 6]  # authors' late navigation script: f_i fits obs dims 0-5 only

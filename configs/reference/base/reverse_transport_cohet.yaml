@@ -6,7 +6,6 @@ cohet:
   comm_radius: 0.75  # authors' late reverse transport script (the GNN's and N_i's)
   error: mse  # authors' scripts: mean squared error over the observation dims
   beta: 100  # authors' late reverse transport script
-  # TODO(issue-11): uncomment once cohet.beta_mode and cohet.dynamics_loss_dims are on main.
   # plain: r_ext + beta r_int; their 'average' weighting (a bug) is left out
-  # beta_mode: plain  # authors' late reverse transport script
-  # dynamics_loss_dims: [0, 6]  # authors' late reverse transport script: f_i fits obs dims 0-5 only
+  beta_mode: plain  # authors' late reverse transport script
+  dynamics_loss_dims: [0, 6]  # authors' late reverse transport script: f_i fits obs dims 0-5 only
