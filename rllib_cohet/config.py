@@ -168,6 +168,7 @@ def build_ppo_config(
     comm_radius: float | None = None,
     vmas_device: str | None = None,
     num_gpus_per_learner: float = 0,
+    num_learners: int = 0,
     policy: str | None = None,
     cohet: dict[str, Any] | None = None,
     fault_tolerance: dict[str, Any] | None = None,
@@ -196,7 +197,11 @@ def build_ppo_config(
         comm_radius: Communication radius of the GNN (default: :data:`DEFAULT_COMM_RADIUS`).
         vmas_device: Torch device VMAS simulates on (``"cpu"``, ``"cuda"``); overrides
             ``env_config["device"]``.
-        num_gpus_per_learner: GPUs for the Learner (e.g. 1 on a CUDA machine).
+        num_gpus_per_learner: GPUs for each Learner (e.g. 1 on a CUDA machine).
+        num_learners: Remote Learners training data-parallel (0: one local Learner). Each
+            gets ``train_batch_size_per_learner`` env steps of whole episodes per iteration
+            and the gradients are averaged before every optimizer step
+            (:mod:`rllib_cohet.learners.gradient_all_reduce`).
         policy: The policy under a CoHet variant (default "hetgppo").
         cohet: Overrides of :data:`COHET_DEFAULTS` (CoHet variants only).
         fault_tolerance: Overrides of :data:`FAULT_TOLERANCE_DEFAULTS`.
@@ -269,7 +274,11 @@ def build_ppo_config(
     }
     if isinstance(callbacks, str):
         callbacks = import_callbacks(callbacks)
-    steps_per_runner = training["train_batch_size_per_learner"] / max(1, num_env_runners)
+    if not (isinstance(num_learners, int) and not isinstance(num_learners, bool)
+            and num_learners >= 0):
+        raise ValueError(f"num_learners must be an integer >= 0, got {num_learners!r}.")
+    total_batch = training["train_batch_size_per_learner"] * max(1, num_learners)
+    steps_per_runner = total_batch / max(1, num_env_runners)
     fragment = max(1, math.ceil(steps_per_runner / num_envs_per_env_runner))
     config = (
         PPOConfig()
@@ -287,7 +296,7 @@ def build_ppo_config(
             )
         )
         .training(**training)
-        .learners(num_learners=0, num_gpus_per_learner=num_gpus_per_learner,
+        .learners(num_learners=num_learners, num_gpus_per_learner=num_gpus_per_learner,
                   learner_class=learner, learner_config_dict=learner_config)
         .fault_tolerance(**{**FAULT_TOLERANCE_DEFAULTS, **(fault_tolerance or {})})
         .debugging(seed=seed)

@@ -133,6 +133,7 @@ RUNNER_KEYS: dict[str, Spec] = {
     "num_envs_per_env_runner": integer(1),
     "seed": optional(integer(0)),
     "num_gpus_per_learner": number(0),
+    "num_learners": integer(0),  # data-parallel learners (0: one local learner)
     # 'module.ClassName' of an RLlibCallback subclass (imported by build_ppo_config)
     "callbacks": Spec("a dotted path 'module.ClassName'",
                       lambda v: isinstance(v, str) and "." in v.strip(".")),
@@ -157,7 +158,8 @@ ALIASES: dict[str, str] = {"lambda": "lambda_"}
 LEGACY_CONFIG_KEYS: dict[str, str] = {
     "num_sgd_iter": "config.num_epochs",
     "sgd_minibatch_size": "config.minibatch_size",
-    "train_batch_size": "config.train_batch_size_per_learner (one local learner: same number)",
+    "train_batch_size": "config.train_batch_size_per_learner (x max(1, num_learners) per "
+    "iteration)",
     "num_workers": "config.num_env_runners",
     "num_rollout_workers": "config.num_env_runners",
     "num_envs_per_worker": "config.num_envs_per_env_runner",
@@ -189,7 +191,6 @@ MANAGED_CONFIG_KEYS: dict[str, str] = {
     "_enable_new_api_stack": "the new API stack is always on here; remove it",
     "api_stack": "the new API stack is always on here; remove it",
     "learner_class": "the variant (cohet.variant) chooses the learner; remove it",
-    "num_learners": "one local learner only (DESIGN.md: sub-module DDP breaks the joint GNN)",
 }
 
 #: The plugin block ``cohet:``: what ``build_ppo_config`` takes beyond RLlib's keys.

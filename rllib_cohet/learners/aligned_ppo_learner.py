@@ -7,26 +7,23 @@ from ray.rllib.utils.annotations import override
 from ray.rllib.utils.minibatch_utils import MiniBatchCyclicIterator
 
 from rllib_cohet.learners.aligned_minibatch_iterator import AlignedMiniBatchIterator
+from rllib_cohet.learners.gradient_all_reduce import AllReduceGradientsMixin
 from rllib_cohet.threads import pin_torch_threads
 
 
-class AlignedPPOTorchLearner(PPOTorchLearner):
+class AlignedPPOTorchLearner(AllReduceGradientsMixin, PPOTorchLearner):
     """``PPOTorchLearner`` with :class:`AlignedMiniBatchIterator` minibatches.
 
     Needed by every model whose agents exchange messages in the loss (HetGPPO): the
-    minibatch rows of all agents must be the same sub-env at the same timestep. One local
-    Learner only: with ``num_learners > 1`` RLlib wraps sub-modules in DDP, and the joint
-    forward would call other agents' networks past DDP's hooks.
+    minibatch rows of all agents must be the same sub-env at the same timestep. With
+    ``num_learners >= 2`` the gradients are averaged by
+    :class:`~rllib_cohet.learners.gradient_all_reduce.AllReduceGradientsMixin` (DDP wrappers
+    would miss the joint forward's calls into other agents' networks).
     """
 
     @override(PPOTorchLearner)
     def build(self) -> None:
         pin_torch_threads()
-        if self.config.num_learners > 1:
-            raise ValueError(
-                f"num_learners={self.config.num_learners}: HetGPPO's joint forward needs one "
-                "Learner (set config.learners(num_learners=0 or 1))."
-            )
         super().build()
 
     @override(PPOTorchLearner)

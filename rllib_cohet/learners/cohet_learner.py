@@ -24,13 +24,19 @@ from ray.rllib.connectors.learner import AddNextObservationsFromEpisodesToTrainB
 
 from rllib_cohet.connectors.cohet_intrinsic_reward import CoHetIntrinsicReward
 from rllib_cohet.envs.vmas_batch import agent_index
+from rllib_cohet.learners.gradient_all_reduce import AllReduceGradientsMixin
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
 from rllib_cohet.threads import pin_torch_threads
 
 
-class CoHetLearnerMixin:
-    """Mixed in before a ``PPOTorchLearner`` subclass (see the module docstring)."""
+class CoHetLearnerMixin(AllReduceGradientsMixin):
+    """Mixed in before a ``PPOTorchLearner`` subclass (see the module docstring).
+
+    Several learners average all gradients, the dynamics models' too, by one all-reduce
+    (:class:`~rllib_cohet.learners.gradient_all_reduce.AllReduceGradientsMixin`): the
+    intrinsic-reward connector calls the dynamics models directly, past any DDP wrapper.
+    """
 
     def build(self) -> None:
         pin_torch_threads()
