@@ -1,17 +1,17 @@
-"""Seconds per PPO training iteration, IPPO vs HetGPPO, on navigation.
+"""Seconds per PPO training iteration of each network setup, on navigation (this project only).
 
-The setting in which BenchMARL 1.5.2 (TorchRL) took about 19 s per iteration for IPPO (an
-MLP) and about 36 s with a GNN (GraphConv) actor on this machine kind (DESIGN.md section 5):
-3 agents, 60 envs, 6000 env steps per iteration, minibatch 400, 45 epochs. Target: at most
-0.7x those.
+The setting BenchMARL's navigation baselines use (3 agents, 60 envs, 6000 env steps per
+iteration, minibatch 400, 45 epochs). BenchMARL's own figures are not written down here: they
+depend on the machine and its load, so ``benchmarks/peer_benchmarl.py`` runs BenchMARL and
+this script's :func:`time_ours` in one invocation and prints the ratios.
 
-    OMP_NUM_THREADS=1 python benchmarks/training_iteration.py [--iterations 3] [--setups ...]
+    OMP_NUM_THREADS=1 python benchmarks/training_iteration.py [--iterations 3] [--short]
+        [--setups ...]
 
 Setups (:data:`SETUPS`): ``ippo_mlp`` (RLlib's MLP module), ``ippo`` (the HetGPPO network
 with communication off), ``hetgppo``, and ``*_separate`` (``critic: separate``). Prints, per
-setup, the median over iterations (after one warm-up iteration) of the whole iteration, of
-sampling and of the learner update, the ratio to BenchMARL's figure for the same kind of
-model, and the load average before and after (the figures are only comparable within a run).
+setup, the median over iterations (after one warm-up iteration) of the whole iteration (wall
+and CPU seconds), of sampling and of the learner update, and the load averages.
 """
 
 from __future__ import annotations
@@ -20,12 +20,15 @@ import argparse
 import os
 import statistics
 import time
+from typing import Any
 
 import ray
 
 from rllib_cohet.config import build_ppo_config
 
-BENCHMARL_SECONDS = {"ippo_mlp": 19.0, "ippo": 19.0, "hetgppo": 36.0}
+#: BenchMARL's navigation task settings that matter for speed (its defaults, 60 envs).
+N_AGENTS = 3
+NUM_ENVS = 60
 SETTING = {"train_batch_size_per_learner": 6000, "minibatch_size": 400, "num_epochs": 45}
 #: name -> (variant, model_config)
 SETUPS: dict[str, tuple[str, dict]] = {
@@ -37,43 +40,76 @@ SETUPS: dict[str, tuple[str, dict]] = {
 }
 
 
-def _load() -> str:
-    return " ".join(f"{x:.1f}" for x in os.getloadavg())
+def load() -> str:
+    """The machine's 1/5/15-minute load averages (other processes skew every timing)."""
+    return "load %.2f %.2f %.2f" % os.getloadavg()
+
+
+def _timed(obj: Any, method: str, seconds: list[float]) -> None:
+    """Wraps ``obj.method`` (on the instance) so every call's seconds add to ``seconds[-1]``."""
+    inner = getattr(obj, method)
+
+    def timed(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return inner(*args, **kwargs)
+        finally:
+            seconds[-1] += time.perf_counter() - start
+
+    setattr(obj, method, timed)
+
+
+def time_ours(
+    variant: str, iterations: int, training: dict[str, Any] | None = None,
+    n_agents: int = N_AGENTS, num_envs: int = NUM_ENVS, model_config: dict | None = None,
+) -> dict[str, float]:
+    """Median seconds of ``iterations`` training iterations (after one warm-up) of ``variant``.
+
+    Returns ``{"iter": .., "sample": .., "learn": .., "cpu": ..}``: the whole ``algo.train()``
+    (wall and this process's CPU seconds), the local
+    EnvRunner's ``sample`` and the ``LearnerGroup.update`` (learner connectors, GAE and all
+    minibatch updates), timed around the calls (RLlib's own timers are smoothed across
+    iterations, the warm-up included). Ray must be initialised.
+    """
+    config = build_ppo_config(
+        "navigation", variant, env_config={"scenario_kwargs": {"n_agents": n_agents}},
+        num_envs_per_env_runner=num_envs, training=training or SETTING, seed=0,
+        model_config=model_config or {},
+    )
+    algo = config.build_algo()
+    algo.train()  # warm-up
+    sample, learn, total, cpu = [], [], [], []
+    _timed(algo.env_runner, "sample", sample)
+    _timed(algo.learner_group, "update", learn)
+    for _ in range(iterations):
+        sample.append(0.0)
+        learn.append(0.0)
+        start, start_cpu = time.perf_counter(), time.process_time()
+        algo.train()
+        total.append(time.perf_counter() - start)
+        cpu.append(time.process_time() - start_cpu)
+    algo.stop()
+    return {"iter": statistics.median(total), "sample": statistics.median(sample),
+            "learn": statistics.median(learn), "cpu": statistics.median(cpu)}
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=3, help="timed, after one warm-up")
+    parser.add_argument("--short", action="store_true", help="one timed iteration")
     parser.add_argument("--setups", nargs="+", choices=sorted(SETUPS),
                         default=["ippo_mlp", "ippo", "hetgppo", "hetgppo_separate"])
     args = parser.parse_args()
+    iterations = 1 if args.short else args.iterations
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    print("navigation, 3 agents, 60 envs, 6000 env steps/iter, minibatch 400, 45 epochs")
-    print(f"load average (1, 5, 15 min) at start: {_load()}")
-    print(f"{'setup':>16} {'iter s':>8} {'sample s':>9} {'learn s':>8} "
-          f"{'BenchMARL s':>11} {'ratio':>6}")
+    print(f"navigation, {N_AGENTS} agents, {NUM_ENVS} envs, 6000 env steps/iter, minibatch 400, "
+          f"45 epochs; median of {iterations}; {load()}")
+    print(f"{'setup':>16} {'iter s':>8} {'sample s':>9} {'learn s':>8} {'iter CPU s':>10}")
     for name in args.setups:
         variant, model_config = SETUPS[name]
-        config = build_ppo_config(
-            "navigation", variant, env_config={"scenario_kwargs": {"n_agents": 3}},
-            num_envs_per_env_runner=60, training=SETTING, seed=0, model_config=model_config,
-        )
-        algo = config.build_algo()
-        algo.train()  # warm-up
-        total, sample, learn = [], [], []
-        for _ in range(args.iterations):
-            start = time.perf_counter()
-            result = algo.train()
-            total.append(time.perf_counter() - start)
-            timers = result["timers"]
-            sample.append(timers["env_runner_sampling_timer"])
-            learn.append(timers["learner_update_timer"])
-        algo.stop()
-        t = statistics.median(total)
-        print(f"{name:>16} {t:8.1f} {statistics.median(sample):9.1f} "
-              f"{statistics.median(learn):8.1f} {BENCHMARL_SECONDS[variant]:11.0f} "
-              f"{t / BENCHMARL_SECONDS[variant]:6.2f}", flush=True)
-    print(f"load average (1, 5, 15 min) at end: {_load()}")
+        t = time_ours(variant, iterations, model_config=model_config)
+        print(f"{name:>16} {t['iter']:8.1f} {t['sample']:9.1f} {t['learn']:8.1f} "
+              f"{t['cpu']:10.1f}  {load()}", flush=True)
     ray.shutdown()
 
 

@@ -30,7 +30,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from ray.rllib.algorithms.ppo import PPOConfig
-from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
 from ray.rllib.core.learner.learner import Learner
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModule, MultiRLModuleSpec
 from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
@@ -44,6 +43,7 @@ from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
 from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
 from rllib_cohet.intrinsic import BETA_MODES
 from rllib_cohet.learners.cohet_learner import COHET_LEARNERS
+from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID, CoHetDynamicsModule
 from rllib_cohet.rl_modules.hetgppo_agent_module import (
@@ -79,7 +79,7 @@ class Variant:
 POLICIES: dict[str, Variant] = {
     "hetgppo": Variant(HetGPPOAgentModule, HetGPPOMultiRLModule, HetGPPOLearner, True),
     "ippo": Variant(IPPOAgentModule, IPPOMultiRLModule, HetGPPOLearner, False),
-    "ippo_mlp": Variant(None, MultiRLModule, PPOTorchLearner, False),
+    "ippo_mlp": Variant(None, MultiRLModule, FastPPOTorchLearner, False),
 }
 
 #: CoHet's intrinsic rewards, each combined with a policy (``policy=``, default "hetgppo"):

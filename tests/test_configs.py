@@ -73,7 +73,7 @@ def test_config_builds_what_its_name_says(path: Path):
         assert cohet is None and "cohet_dynamics" not in specs
     agents = [s for mid, s in specs.items() if mid.startswith("agent_")]
     if variant == "ippo_mlp":
-        assert config.learner_class is PPOTorchLearner
+        assert issubclass(config.learner_class, PPOTorchLearner)
         assert all(s.module_class is DefaultPPOTorchRLModule for s in agents)  # RLlib's MLP
     elif variant == "ippo":  # the HetGPPO network with communication off
         assert config.learner_class is HetGPPOLearner

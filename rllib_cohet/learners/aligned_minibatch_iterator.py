@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import numpy as np
+import torch
 import tree
 from ray.rllib.core.columns import Columns
 from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
@@ -20,10 +21,21 @@ from ray.rllib.utils.minibatch_utils import MiniBatchCyclicIterator
 
 
 def take_rows(batch: SampleBatch, rows: np.ndarray) -> SampleBatch:
-    """The rows ``rows`` of ``batch``, in that order (a copy)."""
+    """The rows ``rows`` of ``batch``, in that order (a copy).
+
+    Tensors are gathered with one ``index_select`` on a tensor index made once per call
+    (indexing a tensor with a NumPy array converts the array on every column).
+    """
     data = dict(batch)
     infos = data.pop(Columns.INFOS, None)
-    out = SampleBatch(tree.map_structure(lambda v: v[rows], data))
+    index = torch.from_numpy(rows)
+
+    def take(v):
+        if isinstance(v, torch.Tensor):
+            return v.index_select(0, index.to(v.device))
+        return v[rows]
+
+    out = SampleBatch(tree.map_structure(take, data))
     if infos is not None:
         out[Columns.INFOS] = [infos[i] for i in rows]
     return out

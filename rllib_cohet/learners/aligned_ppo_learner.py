@@ -7,12 +7,14 @@ from ray.rllib.utils.annotations import override
 from ray.rllib.utils.minibatch_utils import MiniBatchCyclicIterator
 
 from rllib_cohet.learners.aligned_minibatch_iterator import AlignedMiniBatchIterator
+from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.gradient_all_reduce import AllReduceGradientsMixin
 from rllib_cohet.threads import pin_torch_threads
 
 
-class AlignedPPOTorchLearner(AllReduceGradientsMixin, PPOTorchLearner):
-    """``PPOTorchLearner`` with :class:`AlignedMiniBatchIterator` minibatches.
+class AlignedPPOTorchLearner(AllReduceGradientsMixin, FastPPOTorchLearner):
+    """``PPOTorchLearner`` with :class:`AlignedMiniBatchIterator` minibatches (and the cheaper
+    optimizer step of :class:`FastPPOTorchLearner`).
 
     Needed by every model whose agents exchange messages in the loss (HetGPPO): the
     minibatch rows of all agents must be the same sub-env at the same timestep. With

@@ -24,6 +24,7 @@ from ray.rllib.connectors.learner import AddNextObservationsFromEpisodesToTrainB
 
 from rllib_cohet.connectors.cohet_intrinsic_reward import CoHetIntrinsicReward
 from rllib_cohet.envs.vmas_batch import agent_index
+from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.gradient_all_reduce import AllReduceGradientsMixin
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
@@ -108,7 +109,7 @@ class _DynamicsEpochs:
             yield minibatch
 
 
-class CoHetPPOLearner(CoHetLearnerMixin, PPOTorchLearner):
+class CoHetPPOLearner(CoHetLearnerMixin, FastPPOTorchLearner):
     """CoHet with independent per-agent PPO (IPPO)."""
 
 
@@ -117,6 +118,10 @@ class CoHetHetGPPOLearner(CoHetLearnerMixin, HetGPPOLearner):
 
 
 #: policy learner -> the same learner with CoHet.
-COHET_LEARNERS = {PPOTorchLearner: CoHetPPOLearner, HetGPPOLearner: CoHetHetGPPOLearner}
+COHET_LEARNERS = {
+    PPOTorchLearner: CoHetPPOLearner,
+    FastPPOTorchLearner: CoHetPPOLearner,
+    HetGPPOLearner: CoHetHetGPPOLearner,
+}
 
 __all__ = ["COHET_LEARNERS", "CoHetHetGPPOLearner", "CoHetLearnerMixin", "CoHetPPOLearner"]

@@ -11,7 +11,9 @@ returns new, detached leaves, which is what vmap-style ensembles want but not wh
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import torch
 from torch import nn
@@ -84,13 +86,65 @@ def _structure(mlp: nn.Sequential, k: int) -> tuple[list[nn.Linear], nn.Module |
     return linears, (acts[0] if acts else None), layout.endswith("a")
 
 
+#: from_mlps' structure check, done once per tuple of MLPs: ``id``s of the MLPs -> (weak
+#: references to them, their Linear layers, activation, activate_last). A joint forward stacks
+#: the same agents' MLPs every call; their layers are fixed once built (changing an MLP's
+#: layers after it was first stacked is not supported; its parameters change freely, and the
+#: stack is rebuilt from them on every call).
+_STRUCTURE_CACHE: dict[tuple[int, ...], tuple[tuple[weakref.ref, ...], list, Any, bool]] = {}
+
+
+def _checked_structure(mlps: Sequence[nn.Sequential]) -> tuple[list[list[nn.Linear]], Any, bool]:
+    """(Linear layers per MLP, activation, activate_last) of MLPs that may be stacked.
+
+    Raises ValueError when they may not (see :meth:`StackedMLP.from_mlps`).
+    """
+    key = tuple(map(id, mlps))
+    hit = _STRUCTURE_CACHE.get(key)
+    if hit is not None and all(r() is m for r, m in zip(hit[0], mlps, strict=True)):
+        return hit[1], hit[2], hit[3]
+    parts = [_structure(m, k) for k, m in enumerate(mlps)]
+    lin0, act0, last0 = parts[0]
+
+    def widths(lins: list[nn.Linear]) -> list[tuple[int, int]]:
+        return [(lin.in_features, lin.out_features) for lin in lins]
+
+    def describe(k: int) -> str:
+        lins, act, last = parts[k]
+        return (f"layers {widths(lins)}, "
+                f"activation {act!r}, activate_last={last}, "
+                f"dtype {lins[0].weight.dtype}, device {lins[0].weight.device}")
+
+    for k, (lins, act, last) in enumerate(parts[1:], start=1):
+        differs = [
+            name for name, same in [
+                ("layer widths", widths(lins) == widths(lin0)),
+                ("activation", type(act) is type(act0)
+                 and (act is None or act.extra_repr() == act0.extra_repr())),
+                ("activate_last", last == last0),
+                ("dtype", lins[0].weight.dtype == lin0[0].weight.dtype),
+                ("device", lins[0].weight.device == lin0[0].weight.device),
+            ] if not same
+        ]
+        if differs:
+            raise ValueError(
+                f"MLPs differ in {', '.join(differs)}: agent 0 has {describe(0)}; "
+                f"agent {k} has {describe(k)}"
+            )
+    linears = [lins for lins, _, _ in parts]
+    if len(_STRUCTURE_CACHE) > 4096:  # MLPs built and dropped over and over (tests)
+        _STRUCTURE_CACHE.clear()
+    _STRUCTURE_CACHE[key] = (tuple(weakref.ref(m) for m in mlps), linears, act0, last0)
+    return linears, act0, last0
+
+
 class StackedMLP:
     """A call-time view of ``n`` agents' MLPs with their parameters stacked on an agent axis.
 
     Not an ``nn.Module`` and owning no parameters: build it per forward with :meth:`from_mlps`
     from the agents' own MLPs, use it, drop it. Layer ``l`` of agent ``k`` computes
-    ``x @ weights[l][k] + biases[l][k]``; all agents run in one einsum per layer (as TorchRL's
-    MultiAgentMLP does), never a Python loop over agents.
+    ``x @ weights[l][k] + biases[l][k]``; all agents run in one batched matmul per layer (as
+    TorchRL's MultiAgentMLP does with einsum), never a Python loop over agents.
 
     Attributes:
         weights: Per layer, ``[n, d_in, d_out]`` (agent ``k``'s ``nn.Linear.weight.T``).
@@ -139,38 +193,15 @@ class StackedMLP:
         """
         if len(mlps) == 0:
             raise ValueError("from_mlps needs at least one MLP")
-        parts = [_structure(m, k) for k, m in enumerate(mlps)]
-        lin0, act0, last0 = parts[0]
-
-        def widths(lins: list[nn.Linear]) -> list[tuple[int, int]]:
-            return [(lin.in_features, lin.out_features) for lin in lins]
-
-        def describe(k: int) -> str:
-            lins, act, last = parts[k]
-            return (f"layers {widths(lins)}, "
-                    f"activation {act!r}, activate_last={last}, "
-                    f"dtype {lins[0].weight.dtype}, device {lins[0].weight.device}")
-
-        for k, (lins, act, last) in enumerate(parts[1:], start=1):
-            differs = [
-                name for name, same in [
-                    ("layer widths", widths(lins) == widths(lin0)),
-                    ("activation", type(act) is type(act0)
-                     and (act is None or act.extra_repr() == act0.extra_repr())),
-                    ("activate_last", last == last0),
-                    ("dtype", lins[0].weight.dtype == lin0[0].weight.dtype),
-                    ("device", lins[0].weight.device == lin0[0].weight.device),
-                ] if not same
-            ]
-            if differs:
-                raise ValueError(
-                    f"MLPs differ in {', '.join(differs)}: agent 0 has {describe(0)}; "
-                    f"agent {k} has {describe(k)}"
-                )
-        layers = range(len(lin0))
-        weights = [torch.stack([lins[d].weight.T for lins, _, _ in parts]) for d in layers]
-        biases = [torch.stack([lins[d].bias for lins, _, _ in parts]) for d in layers]
-        return cls(weights, biases, act0 if act0 is not None else nn.Identity(), last0)
+        linears, act0, last0 = _checked_structure(mlps)
+        # [n, d_out, d_in] stacked as stored, then viewed as [n, d_in, d_out] (no copy of W.T)
+        weights = [torch.stack([lins[d].weight for lins in linears]).transpose(1, 2)
+                   for d in range(len(linears[0]))]
+        biases = [torch.stack([lins[d].bias for lins in linears]) for d in range(len(linears[0]))]
+        out = cls.__new__(cls)  # the shapes are right by construction: skip __init__'s check
+        out.weights, out.biases = weights, biases
+        out.activation, out.activate_last = act0 if act0 is not None else nn.Identity(), last0
+        return out
 
     @property
     def n_agents(self) -> int:
@@ -187,13 +218,22 @@ class StackedMLP:
         """Output features per agent."""
         return self.weights[-1].shape[2]
 
-    def _layers(self, x: torch.Tensor) -> torch.Tensor:
+    def _agents_first(self, h: torch.Tensor) -> torch.Tensor:
+        """The MLPs on ``h`` ``[n, M, d_in]`` (agent axis first) -> ``[n, M, d_out]``.
+
+        One ``baddbmm`` per layer: ``b_k + h_k @ W_k`` for all agents k at once.
+        """
         last = len(self.weights) - 1
         for depth, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-            x = torch.einsum("...ki,kio->...ko", x, w) + b
+            h = torch.baddbmm(b.unsqueeze(1), h, w)
             if depth < last or self.activate_last:
-                x = self.activation(x)
-        return x
+                h = self.activation(h)
+        return h
+
+    def _layers(self, x: torch.Tensor) -> torch.Tensor:
+        lead, n = x.shape[:-2], self.n_agents
+        h = self._agents_first(x.reshape(-1, n, x.shape[-1]).transpose(0, 1))
+        return h.transpose(0, 1).reshape(*lead, n, h.shape[-1])
 
     def __call__(self, x: torch.Tensor) -> torch.Tensor:
         """Agent ``k``'s input goes through agent ``k``'s MLP.
@@ -214,8 +254,8 @@ class StackedMLP:
     def forward_indexed(self, x: torch.Tensor, agent_idx: torch.Tensor) -> torch.Tensor:
         """Row ``r`` goes through the MLP of agent ``agent_idx[r]``.
 
-        Rows are scattered, grouped by agent, into a zero-padded ``[M, n, in_dim]`` block
-        (``M`` = most rows any one agent has), run with the same einsum as :meth:`__call__`,
+        Rows are scattered, grouped by agent, into a zero-padded ``[n, M, in_dim]`` block
+        (``M`` = most rows any one agent has), run with the same matmuls as :meth:`__call__`,
         and gathered back. The cost is ``n * M`` rows, i.e. O(R) when agents have similar row
         counts, instead of O(n * R) for running every agent on every row; memory stays
         O(R * width), unlike gathering a weight matrix per row (O(R * in_dim * out_dim)).
@@ -242,8 +282,8 @@ class StackedMLP:
         rank = torch.empty_like(agent_idx)
         rank[order] = torch.arange(x.shape[0], device=x.device) - start[agent_idx[order]]
         m = int(counts.max()) if x.shape[0] else 0
-        padded = x.new_zeros(m, self.n_agents, self.in_dim).index_put((rank, agent_idx), x)
-        return self._layers(padded)[rank, agent_idx]
+        padded = x.new_zeros(self.n_agents, m, self.in_dim).index_put((agent_idx, rank), x)
+        return self._agents_first(padded)[agent_idx, rank]
 
     def __repr__(self) -> str:
         widths = [self.in_dim, *(w.shape[2] for w in self.weights)]

@@ -1,0 +1,74 @@
+"""The optimizer step of RLlib's TorchLearner, the same update with less overhead per minibatch.
+
+RLlib 2.61's ``TorchLearner.apply_gradients`` checks every gradient tensor with
+``torch.isfinite(grad).all()`` (one check and one host sync per tensor), then, per optimizer,
+checks them all again before ``optim.step()``; and RLlib's optimizers are ``torch.optim.Adam``
+with the defaults, which on CPU is the single-tensor path (a Python loop of about ten small
+ops per parameter tensor). HetGPPO has 20 tensors per agent, so one minibatch of 3 agents
+costs about 120 checks and 600 small Adam ops. :class:`FastTorchLearnerMixin` computes the
+same update with:
+
+- one finiteness check over all gradients: the largest absolute entry of every gradient
+  (``torch._foreach_norm(grads, inf)``, which is NaN or inf exactly when the gradient has a
+  NaN or an inf), stacked, one ``isfinite().all()``; only when it fails does RLlib's own
+  per-tensor path run (it zeroes non-finite entries and warns), so the outcome is RLlib's;
+- Adam's fused kernel (``fused=True``, one kernel per optimizer; torch has it on CPU), set on
+  each ``torch.optim.Adam`` param group before its step (also after a checkpoint's optimizer
+  state restored the old flags). Fused Adam computes Adam's formula in another order of
+  floating-point operations, so parameters agree with the single-tensor path to rounding
+  (tests/test_fast_learner.py checks 1e-5 after a whole update).
+
+Each agent keeps its own RLModule and its own optimizer (RLlib's structure and checkpoints are
+unchanged). Learning-rate schedulers of torch and AMP grad scalers take RLlib's own path.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
+from ray.rllib.utils.typing import ParamDict
+
+
+def all_finite(grads: list[torch.Tensor]) -> bool:
+    """Whether every entry of every tensor in ``grads`` is finite (one host sync)."""
+    if not grads:
+        return True
+    return bool(torch.stack(torch._foreach_norm(grads, math.inf)).isfinite().all())
+
+
+class FastTorchLearnerMixin:
+    """Mixed in before a ``TorchLearner`` subclass: RLlib's ``apply_gradients``, cheaper.
+
+    ``_fast_update = False`` (a class or instance attribute; tests only) gives RLlib's own
+    ``apply_gradients`` and Adam's default single-tensor path, the reference the fast path is
+    tested against.
+    """
+
+    _fast_update: bool = True
+
+    def apply_gradients(self, gradients_dict: ParamDict) -> None:
+        if not self._fast_update or self._grad_scalers is not None or (
+            self._lr_scheduler_classes is not None
+        ):
+            return super().apply_gradients(gradients_dict)
+        grads = [g for g in gradients_dict.values() if g is not None]
+        if not self.config.torch_skip_nan_gradients and not all_finite(grads):
+            # RLlib's path: warns, replaces nan/inf by finite numbers, then steps.
+            return super().apply_gradients(gradients_dict)
+        for pid, grad in gradients_dict.items():
+            self._params[pid].grad = grad
+        for module_id, optimizer_names in self._module_optimizers.items():
+            for optimizer_name in optimizer_names:
+                optim = self.get_optimizer(module_id, optimizer_name)
+                if isinstance(optim, torch.optim.Adam):
+                    for group in optim.param_groups:
+                        if not group.get("differentiable") and not group.get("capturable"):
+                            group["foreach"], group["fused"] = False, True
+                optim.step()
+        return None
+
+
+class FastPPOTorchLearner(FastTorchLearnerMixin, PPOTorchLearner):
+    """RLlib's ``PPOTorchLearner`` with :class:`FastTorchLearnerMixin`'s optimizer step."""

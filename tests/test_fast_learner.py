@@ -1,0 +1,62 @@
+"""The fast optimizer step computes RLlib's update: same parameters after a whole update."""
+
+import copy
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from rllib_cohet.config import build_ppo_config
+from rllib_cohet.learners.fast_torch_learner import all_finite
+from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
+
+SMALL = {"train_batch_size_per_learner": 600, "minibatch_size": 200, "num_epochs": 3}
+
+
+def test_all_finite_finds_every_kind_of_non_finite_entry():
+    ok = [torch.zeros(3), torch.full((2, 2), 3e38), torch.tensor(-1.0)]
+    assert all_finite(ok) and all_finite([])
+    for bad in (math.nan, math.inf, -math.inf):
+        grads = [*ok, torch.tensor([1.0, bad, 2.0])]
+        assert not all_finite(grads)
+
+
+def _update(learner, episodes, state, fast: bool) -> dict[str, torch.Tensor]:
+    learner.set_state(state)
+    learner._fast_update = fast
+    np.random.seed(123)  # the aligned iterator's permutations
+    torch.manual_seed(123)
+    learner.update(episodes=copy.deepcopy(episodes), num_epochs=SMALL["num_epochs"],
+                   minibatch_size=SMALL["minibatch_size"], shuffle_batch_per_epoch=True)
+    return _parameters(learner)
+
+
+def _parameters(learner) -> dict[str, torch.Tensor]:
+    return {f"{mid}/{k}": v.detach().clone() for mid, m in learner.module.items()
+            for k, v in m.named_parameters()}
+
+
+@pytest.mark.parametrize("variant", ["cohet_team", "ippo"])
+def test_fast_update_equals_rllibs_update(ray_session, variant):
+    algo = build_ppo_config(
+        "navigation", variant, env_config={"max_steps": 10, "scenario_kwargs": {"n_agents": 3}},
+        num_envs_per_env_runner=30, training=SMALL, seed=0,
+    ).build_algo()
+    learner = algo.learner_group._learner
+    episodes = algo.env_runner.sample(num_timesteps=SMALL["train_batch_size_per_learner"])
+    state = copy.deepcopy(learner.get_state())
+    before = _parameters(learner)
+    reference = _update(learner, episodes, state, fast=False)
+    assert all(not g["fused"] for o in learner._named_optimizers.values()
+               for g in o.param_groups)  # the reference ran Adam's single-tensor path
+    fast = _update(learner, episodes, state, fast=True)
+    assert all(g["fused"] for o in learner._named_optimizers.values() for g in o.param_groups)
+    algo.stop()
+    assert reference.keys() == fast.keys() == before.keys()
+    moved = [k for k in before if not torch.equal(before[k], reference[k])]
+    assert len(moved) == len(before), sorted(set(before) - set(moved))  # all were trained
+    if variant == "cohet_team":
+        assert any(k.startswith(DYNAMICS_MODULE_ID) for k in moved)
+    for k in before:
+        torch.testing.assert_close(fast[k], reference[k], rtol=0, atol=1e-5, msg=k)
