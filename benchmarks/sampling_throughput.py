@@ -17,6 +17,7 @@ building the episode objects. Prints each figure and the ratios fast/bare and fa
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import torch
@@ -64,8 +65,8 @@ def bare_loop(num_envs: int, steps: int) -> float:
 
 
 def rllib_path(kind: str, num_envs: int, steps: int) -> float:
-    config = build_ppo_config(
-        ENV["scenario"], env_config={"max_steps": ENV["max_steps"]}, env_runner=kind,
+    config = build_ppo_config(  # "ippo": RLlib's default PPO module, as in the bare loop
+        ENV["scenario"], "ippo", env_config={"max_steps": ENV["max_steps"]}, env_runner=kind,
         num_envs_per_env_runner=num_envs, seed=0,
     )
     runner = config.env_runner_cls(config=config)
@@ -83,7 +84,8 @@ def main() -> None:
                         help="total env steps measured on the stock path (it is slow)")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    print(f"navigation, {N_AGENTS} agents, torch threads {torch.get_num_threads()}; env-steps/s")
+    print(f"navigation, {N_AGENTS} agents, torch threads {torch.get_num_threads()}; env-steps/s; "
+          "load %.2f %.2f %.2f" % os.getloadavg())
     header = f"{'num_envs':>8} {'raw VMAS':>10} {'bare loop':>10} {'stock':>9} {'fast':>9}"
     print(header + f" {'fast/bare':>9} {'fast/stock':>10}")
     for n in args.num_envs:
@@ -92,7 +94,8 @@ def main() -> None:
         stock = rllib_path("stock", n, max(2, args.stock_env_steps // n))
         fast = rllib_path("batched", n, args.steps)
         print(f"{n:8d} {raw:10.0f} {bare:10.0f} {stock:9.0f} {fast:9.0f} "
-              f"{fast / bare:9.2f} {fast / stock:10.1f}", flush=True)
+              f"{fast / bare:9.2f} {fast / stock:10.1f}  load %.2f" % os.getloadavg()[0],
+              flush=True)
 
 
 if __name__ == "__main__":

@@ -8,10 +8,11 @@ ops per parameter tensor). HetGPPO has 20 tensors per agent, so one minibatch of
 costs about 120 checks and 600 small Adam ops. :class:`FastTorchLearnerMixin` computes the
 same update with:
 
-- one finiteness check over all gradients: the largest absolute entry of every gradient
-  (``torch._foreach_norm(grads, inf)``, which is NaN or inf exactly when the gradient has a
-  NaN or an inf), stacked, one ``isfinite().all()``; only when it fails does RLlib's own
-  per-tensor path run (it zeroes non-finite entries and warns), so the outcome is RLlib's;
+- one finiteness check over all gradients: the L2 norm of every gradient in one
+  ``torch._foreach_norm`` (NaN or inf whenever the gradient has a NaN or an inf), stacked, one
+  ``isfinite().all()``; only when it fails (a non-finite entry, or a norm that overflowed on
+  huge finite entries) does RLlib's own per-tensor path run (it zeroes non-finite entries
+  and warns), so the outcome is always RLlib's;
 - Adam's fused kernel (``fused=True``, one kernel per optimizer; torch has it on CPU), set on
   each ``torch.optim.Adam`` param group before its step (also after a checkpoint's optimizer
   state restored the old flags). Fused Adam computes Adam's formula in another order of
@@ -24,18 +25,20 @@ unchanged). Learning-rate schedulers of torch and AMP grad scalers take RLlib's 
 
 from __future__ import annotations
 
-import math
-
 import torch
 from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
 from ray.rllib.utils.typing import ParamDict
 
 
-def all_finite(grads: list[torch.Tensor]) -> bool:
-    """Whether every entry of every tensor in ``grads`` is finite (one host sync)."""
+def surely_finite(grads: list[torch.Tensor]) -> bool:
+    """True if every entry of every tensor in ``grads`` is finite (one host sync).
+
+    False on any NaN or inf, and also when a norm overflows (entries near the float limit):
+    then the caller must check exactly, per entry.
+    """
     if not grads:
         return True
-    return bool(torch.stack(torch._foreach_norm(grads, math.inf)).isfinite().all())
+    return bool(torch.stack(torch._foreach_norm(grads)).isfinite().all())
 
 
 class FastTorchLearnerMixin:
@@ -54,7 +57,7 @@ class FastTorchLearnerMixin:
         ):
             return super().apply_gradients(gradients_dict)
         grads = [g for g in gradients_dict.values() if g is not None]
-        if not self.config.torch_skip_nan_gradients and not all_finite(grads):
+        if not self.config.torch_skip_nan_gradients and not surely_finite(grads):
             # RLlib's path: warns, replaces nan/inf by finite numbers, then steps.
             return super().apply_gradients(gradients_dict)
         for pid, grad in gradients_dict.items():

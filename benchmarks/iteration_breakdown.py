@@ -1,0 +1,154 @@
+"""Where one PPO training iteration's time goes: sampling, connectors + GAE, forward, backward...
+
+Timers are put around the calls RLlib makes in one ``algo.train()`` (an instrumented profile,
+with none of cProfile's per-call overhead):
+
+- ``sampling``: the local EnvRunner's ``sample``;
+- ``connectors+GAE``: the learner connector pipeline (episodes -> train batch: tensors,
+  HetGPPO's joint embeddings, CoHet's intrinsic reward, value estimates, GAE);
+- ``forward``: ``MultiRLModule.forward_train`` of every minibatch;
+- ``loss``: ``compute_losses`` (PPO's loss per module, value heads, loss metrics);
+- ``backward``: ``compute_gradients`` (zeroing gradients and ``loss.backward()``);
+- ``optimizer``: ``apply_gradients`` (finiteness checks and every optimizer's step);
+- ``other``: the rest of the iteration (minibatch iterator, per-minibatch metrics,
+  RLlib's bookkeeping, weight sync to the EnvRunner, result reduction).
+
+    OMP_NUM_THREADS=1 python benchmarks/iteration_breakdown.py [--variant hetgppo]
+        [--iterations 3 | --short] [--paper] [--compare-with OTHER_CHECKOUT]
+
+``--paper``: the paper-scale iteration (navigation, 4 agents, cohet_team, 60000 env steps,
+minibatch 4096, 40 epochs, 600 envs); default: BenchMARL's setting (3 agents, 60 envs, 6000
+steps, minibatch 400, 45 epochs). ``--compare-with DIR`` runs the same measurement with the
+``rllib_cohet`` package of another checkout (e.g. a git worktree of an older commit) right
+after this one and prints both, with the ratios (this / other).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import ray
+
+PARTS = ("sampling", "connectors+GAE", "forward", "loss", "backward", "optimizer", "other")
+SMALL = {"n_agents": 3, "num_envs": 60, "variant": None,
+         "training": {"train_batch_size_per_learner": 6000, "minibatch_size": 400,
+                      "num_epochs": 45}}
+PAPER = {"n_agents": 4, "num_envs": 600, "variant": "cohet_team",
+         "training": {"train_batch_size_per_learner": 60000, "minibatch_size": 4096,
+                      "num_epochs": 40}}
+
+
+class _TimedCall:
+    """Stands in for a callable object (the connector pipeline), timing each call."""
+
+    def __init__(self, inner: Any, seconds: dict[str, float], part: str) -> None:
+        self._inner, self._seconds, self._part = inner, seconds, part
+
+    def __call__(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return self._inner(*args, **kwargs)
+        finally:
+            self._seconds[self._part] += time.perf_counter() - start
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._inner, name)
+
+
+def _time_method(obj: Any, method: str, seconds: dict[str, float], part: str) -> None:
+    setattr(obj, method, _TimedCall(getattr(obj, method), seconds, part))
+
+
+def measure(variant: str, iterations: int, setting: dict[str, Any]) -> dict[str, float]:
+    """Median seconds per part over ``iterations`` iterations after one warm-up."""
+    from rllib_cohet.config import build_ppo_config
+
+    n = setting["n_agents"]
+    config = build_ppo_config(
+        "navigation", variant, env_config={"scenario_kwargs": {"n_agents": n}},
+        num_envs_per_env_runner=setting["num_envs"], training=setting["training"], seed=0,
+    )
+    algo = config.build_algo()
+    algo.train()  # warm-up
+    seconds: dict[str, float] = dict.fromkeys(PARTS, 0.0)
+    learner = algo.learner_group._learner
+    _time_method(algo.env_runner, "sample", seconds, "sampling")
+    learner._learner_connector = _TimedCall(learner._learner_connector, seconds,
+                                            "connectors+GAE")
+    _time_method(learner.module, "forward_train", seconds, "forward")
+    _time_method(learner, "compute_losses", seconds, "loss")
+    _time_method(learner, "compute_gradients", seconds, "backward")
+    _time_method(learner, "apply_gradients", seconds, "optimizer")
+    rows = []
+    for _ in range(iterations):
+        for part in PARTS:
+            seconds[part] = 0.0
+        start = time.perf_counter()
+        algo.train()
+        total = time.perf_counter() - start
+        seconds["other"] = total - sum(seconds[p] for p in PARTS if p != "other")
+        rows.append({**seconds, "iteration": total})
+    algo.stop()
+    return {k: statistics.median(r[k] for r in rows) for k in rows[0]}
+
+
+def _table(label: str, figures: dict[str, float], base: dict[str, float] | None) -> None:
+    """One row: the seconds, or (with ``base``) the ratios figures / base."""
+    keys = (*PARTS, "iteration")
+    if base is None:
+        cells = [f"{figures[k]:>8.2f}" for k in keys]
+    else:
+        cells = [f"{figures[k] / base[k]:>8.2f}" if base[k] > 1e-3 else f"{'-':>8}"
+                 for k in keys]
+    print(f"{label:>12} " + " ".join(cells))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--variant", default=None, help="default: hetgppo (cohet_team: --paper)")
+    parser.add_argument("--iterations", type=int, default=3, help="timed, after one warm-up")
+    parser.add_argument("--short", action="store_true", help="one timed iteration")
+    parser.add_argument("--paper", action="store_true", help="the paper-scale iteration")
+    parser.add_argument("--compare-with", type=Path, default=None,
+                        help="another checkout whose rllib_cohet is measured right after")
+    parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    setting = PAPER if args.paper else SMALL
+    variant = args.variant or setting["variant"] or "hetgppo"
+    iterations = 1 if args.short else args.iterations
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    before = "load %.2f %.2f %.2f" % os.getloadavg()
+    figures = measure(variant, iterations, setting)
+    ray.shutdown()
+    if args.json:
+        print("BREAKDOWN " + json.dumps(figures))
+        return
+    tr = setting["training"]
+    print(f"navigation, {variant}, {setting['n_agents']} agents, {setting['num_envs']} envs, "
+          f"{tr['train_batch_size_per_learner']} env steps/iter, minibatch "
+          f"{tr['minibatch_size']}, {tr['num_epochs']} epochs; median of {iterations}; s")
+    print(f"{'':>12} " + " ".join(f"{k[:8]:>8}" for k in (*PARTS, "iteration")))
+    _table("this", figures, None)
+    print(f"  ({before} before, load %.2f %.2f %.2f after)" % os.getloadavg())
+    if args.compare_with is not None:
+        cmd = [sys.executable, __file__, "--variant", variant, "--iterations", str(iterations),
+               "--json", *(["--paper"] if args.paper else [])]
+        env = {**os.environ, "PYTHONPATH": str(args.compare_with.resolve())}
+        done = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+        line = next(x for x in done.stdout.splitlines() if x.startswith("BREAKDOWN "))
+        other = json.loads(line.removeprefix("BREAKDOWN "))
+        _table("other", other, None)
+        _table("this / other", figures, other)
+        print("  (load %.2f %.2f %.2f after)" % os.getloadavg())
+
+
+if __name__ == "__main__":
+    main()
