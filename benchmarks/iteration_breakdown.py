@@ -19,8 +19,9 @@ with none of cProfile's per-call overhead):
 ``--paper``: the paper-scale iteration (navigation, 4 agents, cohet_team, 60000 env steps,
 minibatch 4096, 40 epochs, 600 envs); default: BenchMARL's setting (3 agents, 60 envs, 6000
 steps, minibatch 400, 45 epochs). ``--compare-with DIR`` runs the same measurement with the
-``rllib_cohet`` package of another checkout (e.g. a git worktree of an older commit) right
-after this one and prints both, with the ratios (this / other).
+``rllib_cohet`` package of another checkout (e.g. a git worktree of an older commit) in a
+second process at the same time as this one (so that both see the same load; on 2 cores
+each gets one), and prints both, with the ratios (this / other).
 """
 
 from __future__ import annotations
@@ -124,6 +125,13 @@ def main() -> None:
     setting = PAPER if args.paper else SMALL
     variant = args.variant or setting["variant"] or "hetgppo"
     iterations = 1 if args.short else args.iterations
+    other = None
+    if args.compare_with is not None:  # runs at the same time, so both see the same load
+        cmd = [sys.executable, __file__, "--variant", variant, "--iterations", str(iterations),
+               "--json", *(["--paper"] if args.paper else [])]
+        env = {**os.environ, "PYTHONPATH": str(args.compare_with.resolve())}
+        other = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                                 text=True)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     before = "load %.2f %.2f %.2f" % os.getloadavg()
     figures = measure(variant, iterations, setting)
@@ -137,17 +145,15 @@ def main() -> None:
           f"{tr['minibatch_size']}, {tr['num_epochs']} epochs; median of {iterations}; s")
     print(f"{'':>12} " + " ".join(f"{k[:8]:>8}" for k in (*PARTS, "iteration")))
     _table("this", figures, None)
-    print(f"  ({before} before, load %.2f %.2f %.2f after)" % os.getloadavg())
-    if args.compare_with is not None:
-        cmd = [sys.executable, __file__, "--variant", variant, "--iterations", str(iterations),
-               "--json", *(["--paper"] if args.paper else [])]
-        env = {**os.environ, "PYTHONPATH": str(args.compare_with.resolve())}
-        done = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
-        line = next(x for x in done.stdout.splitlines() if x.startswith("BREAKDOWN "))
-        other = json.loads(line.removeprefix("BREAKDOWN "))
-        _table("other", other, None)
-        _table("this / other", figures, other)
-        print("  (load %.2f %.2f %.2f after)" % os.getloadavg())
+    if other is not None:
+        out, _ = other.communicate()
+        if other.returncode != 0:
+            raise SystemExit(f"the run with {args.compare_with} failed ({other.returncode})")
+        line = next(x for x in out.splitlines() if x.startswith("BREAKDOWN "))
+        theirs = json.loads(line.removeprefix("BREAKDOWN "))
+        _table("other", theirs, None)
+        _table("this / other", figures, theirs)
+    print(f"({before} at the start, load %.2f %.2f %.2f at the end)" % os.getloadavg())
 
 
 if __name__ == "__main__":
