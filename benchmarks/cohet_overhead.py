@@ -1,6 +1,6 @@
 """Overhead of CoHet (cohet_team, cohet_self) over HetGPPO per training iteration.
 
-    OMP_NUM_THREADS=1 python benchmarks/cohet_overhead.py [--agents 4 16] [--repeats 3]
+    OMP_NUM_THREADS=1 python benchmarks/cohet_overhead.py [--agents 4 16] [--repeats 3] [--clock cpu]
 
 Navigation with 4 and 16 agents, 60 envs, 6000 env steps per iteration, minibatch 1000,
 10 epochs. A controlled comparison: the same sampled episodes and the same policy weights
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import copy
+import os
 import statistics
 import time
 
@@ -24,6 +25,10 @@ import ray
 from rllib_cohet.config import build_ppo_config
 
 TRAINING = {"train_batch_size_per_learner": 6000, "minibatch_size": 1000, "num_epochs": 10}
+#: This process's CPU seconds (robust to other jobs on the machine; sampling and the update
+#: run here on one torch thread) or wall seconds (``--clock wall``).
+CLOCKS = {"cpu": time.process_time, "wall": time.perf_counter}
+CLOCK = [CLOCKS["cpu"]]
 
 
 def _algo(variant: str, n_agents: int):
@@ -38,12 +43,12 @@ def _update_seconds(algo, episodes, weights, repeats: int) -> float:
     for _ in range(repeats):
         algo.learner_group._learner.module.set_state(weights)  # same start every time
         eps = copy.deepcopy(episodes)
-        start = time.perf_counter()
+        start = CLOCK[0]()
         algo.learner_group.update(
             episodes=eps, num_epochs=TRAINING["num_epochs"],
             minibatch_size=TRAINING["minibatch_size"], shuffle_batch_per_epoch=True,
         )
-        times.append(time.perf_counter() - start)
+        times.append(CLOCK[0]() - start)
     return statistics.median(times)
 
 
@@ -51,18 +56,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--agents", type=int, nargs="+", default=[4, 16])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="cpu")
     args = parser.parse_args()
+    CLOCK[0] = CLOCKS[args.clock]
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     print("navigation, 60 envs, 6000 env steps/iter, minibatch 1000, 10 epochs; the same "
-          "episodes and weights through each learner")
+          f"episodes and weights through each learner; {args.clock} seconds; "
+          "load %.2f %.2f %.2f" % os.getloadavg())
     print(f"{'agents':>6} {'variant':>10} {'sample s':>8} {'update s':>8} {'iter s':>7} "
           f"{'overhead':>8}")
     for n in args.agents:
         base = _algo("hetgppo", n)
         base.train()  # warm-up: sampler and learner
-        start = time.perf_counter()
+        start = CLOCK[0]()
         episodes = base.env_runner.sample(num_timesteps=TRAINING["train_batch_size_per_learner"])
-        sample_s = time.perf_counter() - start
+        sample_s = CLOCK[0]() - start
         weights = base.learner_group._learner.module.get_state()
         base_iter = None
         for variant in ("hetgppo", "cohet_team", "cohet_self"):

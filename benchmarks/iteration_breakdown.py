@@ -14,7 +14,7 @@ with none of cProfile's per-call overhead):
   RLlib's bookkeeping, weight sync to the EnvRunner, result reduction).
 
     OMP_NUM_THREADS=1 python benchmarks/iteration_breakdown.py [--variant hetgppo]
-        [--iterations 3 | --short] [--paper] [--compare-with OTHER_CHECKOUT]
+        [--iterations 3 | --short] [--paper] [--compare-with OTHER_CHECKOUT] [--clock cpu]
 
 ``--paper``: the paper-scale iteration (navigation, 4 agents, cohet_team, 60000 env steps,
 minibatch 4096, 40 epochs, 600 envs); default: BenchMARL's setting (3 agents, 60 envs, 6000
@@ -47,6 +47,13 @@ PAPER = {"n_agents": 4, "num_envs": 600, "variant": "cohet_team",
                       "num_epochs": 40}}
 
 
+#: The clock: this process's CPU time by default (sampling and learning both run in this
+#: process, on one torch thread), which other jobs on the machine skew far less than wall
+#: time; ``--clock wall`` for wall-clock seconds.
+CLOCKS = {"cpu": time.process_time, "wall": time.perf_counter}
+clock = CLOCKS["cpu"]
+
+
 class _TimedCall:
     """Stands in for a callable object (the connector pipeline), timing each call."""
 
@@ -54,11 +61,11 @@ class _TimedCall:
         self._inner, self._seconds, self._part = inner, seconds, part
 
     def __call__(self, *args, **kwargs):
-        start = time.perf_counter()
+        start = clock()
         try:
             return self._inner(*args, **kwargs)
         finally:
-            self._seconds[self._part] += time.perf_counter() - start
+            self._seconds[self._part] += clock() - start
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._inner, name)
@@ -92,9 +99,9 @@ def measure(variant: str, iterations: int, setting: dict[str, Any]) -> dict[str,
     for _ in range(iterations):
         for part in PARTS:
             seconds[part] = 0.0
-        start = time.perf_counter()
+        start = clock()
         algo.train()
-        total = time.perf_counter() - start
+        total = clock() - start
         seconds["other"] = total - sum(seconds[p] for p in PARTS if p != "other")
         rows.append({**seconds, "iteration": total})
     algo.stop()
@@ -120,15 +127,19 @@ def main() -> None:
     parser.add_argument("--paper", action="store_true", help="the paper-scale iteration")
     parser.add_argument("--compare-with", type=Path, default=None,
                         help="another checkout whose rllib_cohet is measured right after")
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="cpu",
+                        help="cpu: this process's CPU seconds (robust to load); wall: wall clock")
     parser.add_argument("--json", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    global clock
+    clock = CLOCKS[args.clock]
     setting = PAPER if args.paper else SMALL
     variant = args.variant or setting["variant"] or "hetgppo"
     iterations = 1 if args.short else args.iterations
     other = None
     if args.compare_with is not None:  # runs at the same time, so both see the same load
         cmd = [sys.executable, __file__, "--variant", variant, "--iterations", str(iterations),
-               "--json", *(["--paper"] if args.paper else [])]
+               "--clock", args.clock, "--json", *(["--paper"] if args.paper else [])]
         env = {**os.environ, "PYTHONPATH": str(args.compare_with.resolve())}
         other = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                                  text=True)
@@ -142,7 +153,8 @@ def main() -> None:
     tr = setting["training"]
     print(f"navigation, {variant}, {setting['n_agents']} agents, {setting['num_envs']} envs, "
           f"{tr['train_batch_size_per_learner']} env steps/iter, minibatch "
-          f"{tr['minibatch_size']}, {tr['num_epochs']} epochs; median of {iterations}; s")
+          f"{tr['minibatch_size']}, {tr['num_epochs']} epochs; median of {iterations}; "
+          f"{args.clock} seconds")
     print(f"{'':>12} " + " ".join(f"{k[:8]:>8}" for k in (*PARTS, "iteration")))
     _table("this", figures, None)
     if other is not None:

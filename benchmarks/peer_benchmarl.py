@@ -70,8 +70,9 @@ def ensure_venv(venv: Path) -> Path:
     """``venv``'s python with BenchMARL 1.5.2 importable, creating the venv if needed."""
     python = venv / "bin" / "python"
     probe = "import benchmarl, torchrl, vmas; assert benchmarl.__version__ == '1.5.2'"
-    if python.exists() and subprocess.run([python, "-c", probe], capture_output=True).returncode == 0:
-        return python
+    if python.exists():
+        if subprocess.run([python, "-c", probe], capture_output=True).returncode == 0:
+            return python
     print(f"installing BenchMARL 1.5.2 into {venv} (minutes)", flush=True)
     subprocess.run([sys.executable, "-m", "venv", "--clear", venv], check=True)
     for step in INSTALL_STEPS:

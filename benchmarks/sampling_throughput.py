@@ -12,6 +12,7 @@ Both RLlib paths use RLlib's default PPO module per agent (MLP 2x256, tanh) and 
 building the episode objects. Prints each figure and the ratios fast/bare and fast/stock.
 
     OMP_NUM_THREADS=1 python benchmarks/sampling_throughput.py [--num-envs 32 128 512 2048]
+        [--clock cpu]
 """
 
 from __future__ import annotations
@@ -25,6 +26,10 @@ import torch
 from rllib_cohet.config import build_ppo_config
 from rllib_cohet.envs import VmasBatch, VmasConfig
 
+#: This process's CPU seconds (robust to other jobs on the machine; everything here runs in
+#: this process on one torch thread) or wall seconds (``--clock wall``).
+CLOCKS = {"cpu": time.process_time, "wall": time.perf_counter}
+CLOCK = [CLOCKS["cpu"]]
 N_AGENTS = 4
 ENV = {"scenario": "navigation", "max_steps": 200}
 
@@ -34,10 +39,10 @@ def raw_vmas(num_envs: int, steps: int) -> float:
     env = batch.env
     env.reset()
     zeros = [torch.zeros(num_envs, 2) for _ in range(N_AGENTS)]
-    start = time.perf_counter()
+    start = CLOCK[0]()
     for _ in range(steps):
         env.step(zeros)
-    return num_envs * steps / (time.perf_counter() - start)
+    return num_envs * steps / (CLOCK[0]() - start)
 
 
 def bare_loop(num_envs: int, steps: int) -> float:
@@ -52,7 +57,7 @@ def bare_loop(num_envs: int, steps: int) -> float:
         for _ in range(N_AGENTS)
     ]
     obs = batch.reset(seed=0)
-    start = time.perf_counter()
+    start = CLOCK[0]()
     with torch.no_grad():
         for _ in range(steps):
             outs = [policies[k](obs[:, k]) for k in range(N_AGENTS)]
@@ -61,7 +66,7 @@ def bare_loop(num_envs: int, steps: int) -> float:
             obs, _, term, trunc = batch.step(a)
             if bool((term | trunc).any()):
                 obs = batch.reset_done(term | trunc)
-    return num_envs * steps / (time.perf_counter() - start)
+    return num_envs * steps / (CLOCK[0]() - start)
 
 
 def rllib_path(kind: str, num_envs: int, steps: int) -> float:
@@ -71,9 +76,9 @@ def rllib_path(kind: str, num_envs: int, steps: int) -> float:
     )
     runner = config.env_runner_cls(config=config)
     runner.sample(num_timesteps=num_envs * 2, explore=True)  # warm-up (and first reset)
-    start = time.perf_counter()
+    start = CLOCK[0]()
     runner.sample(num_timesteps=num_envs * steps, explore=True)
-    return num_envs * steps / (time.perf_counter() - start)
+    return num_envs * steps / (CLOCK[0]() - start)
 
 
 def main() -> None:
@@ -82,9 +87,12 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=100, help="steps per sub-env (fast paths)")
     parser.add_argument("--stock-env-steps", type=int, default=3000,
                         help="total env steps measured on the stock path (it is slow)")
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="cpu")
     args = parser.parse_args()
+    CLOCK[0] = CLOCKS[args.clock]
     torch.set_num_threads(1)
-    print(f"navigation, {N_AGENTS} agents, torch threads {torch.get_num_threads()}; env-steps/s; "
+    print(f"navigation, {N_AGENTS} agents, torch threads {torch.get_num_threads()}; env-steps "
+          f"per {args.clock} second; "
           "load %.2f %.2f %.2f" % os.getloadavg())
     header = f"{'num_envs':>8} {'raw VMAS':>10} {'bare loop':>10} {'stock':>9} {'fast':>9}"
     print(header + f" {'fast/bare':>9} {'fast/stock':>10}")

@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import torch
 from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
+from ray.rllib.core.learner.torch.torch_learner import TorchLearner
+from ray.rllib.utils.annotations import override
 from ray.rllib.utils.typing import ParamDict
 
 
@@ -51,6 +53,7 @@ class FastTorchLearnerMixin:
 
     _fast_update: bool = True
 
+    @override(TorchLearner)
     def apply_gradients(self, gradients_dict: ParamDict) -> None:
         if not self._fast_update or self._grad_scalers is not None or (
             self._lr_scheduler_classes is not None
