@@ -1,6 +1,7 @@
 """Overhead of CoHet (cohet_team, cohet_self) over HetGPPO per training iteration.
 
-    OMP_NUM_THREADS=1 python benchmarks/cohet_overhead.py [--agents 4 16] [--repeats 3] [--clock cpu]
+    OMP_NUM_THREADS=1 python benchmarks/cohet_overhead.py [--agents 4 16] [--repeats 3]
+        [--clock cpu]
 
 Navigation with 4 and 16 agents, 60 envs, 6000 env steps per iteration, minibatch 1000,
 10 epochs. A controlled comparison: the same sampled episodes and the same policy weights

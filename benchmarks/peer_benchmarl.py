@@ -18,8 +18,11 @@ one torch thread everywhere. Pairs, each BenchMARL run followed right away by ou
 BenchMARL runs ``1 + iterations`` iterations (the first is a warm-up) with evaluation,
 rendering and checkpoints off; its per-iteration timers (``timers/collection_time``,
 ``timers/training_time``, ``timers/iteration_time``) are read from its CSV logger's output.
-Prints the medians, the ratios ours / BenchMARL and the load average before each run (other
-processes on the machine skew both sides; compare only figures from one invocation).
+Prints the medians (wall seconds), the ratios ours / BenchMARL and the load average before
+each run (other processes on the machine skew both sides; compare only figures from one
+invocation). ``CPU`` is the iteration in CPU seconds, less skewed by other jobs: ours is this
+process's CPU time per iteration; BenchMARL's is its iteration's wall time times the share of
+a core its whole run got (its CPU seconds over its wall seconds), an approximation.
 
     OMP_NUM_THREADS=1 python benchmarks/peer_benchmarl.py [--iterations 3] [--short]
         [--pairs ippo gnn] [--venv DIR]
@@ -30,10 +33,12 @@ from __future__ import annotations
 import argparse
 import csv
 import os
+import resource
 import statistics
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import ray
@@ -94,11 +99,20 @@ def time_benchmarl(python: Path, model: tuple[str, ...], iterations: int, folder
     cmd = [python, "-m", "benchmarl.run", *COMMON, *model,
            f"experiment.max_n_iters={iterations + 1}", f"experiment.save_folder={folder}",
            f"hydra.run.dir={folder / 'hydra'}"]
+    cpu0, wall0 = _children_cpu(), time.perf_counter()
     done = subprocess.run(cmd, env=env, cwd=folder, capture_output=True, text=True)
+    share = (_children_cpu() - cpu0) / (time.perf_counter() - wall0)
     if done.returncode != 0:
         raise RuntimeError(f"BenchMARL failed ({done.returncode}):\n{done.stderr[-3000:]}")
     (scalars,) = folder.glob("*/*/scalars")
-    return {key: statistics.median(_column(scalars / name)[1:]) for key, name in TIMERS.items()}
+    out = {key: statistics.median(_column(scalars / name)[1:]) for key, name in TIMERS.items()}
+    out["cpu"] = out["iter"] * share  # its iteration in CPU seconds, approximately
+    return out
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def main() -> None:
@@ -114,7 +128,8 @@ def main() -> None:
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     print(f"navigation, 3 agents, 60 envs, 6000 frames/iter, minibatch 400, 45 epochs; median "
           f"of {iterations} iteration(s) after a warm-up; seconds")
-    print(f"{'pair':>5} {'side':>16} {'iter':>6} {'sample':>7} {'learn':>6}  load before")
+    print(f"{'pair':>5} {'side':>16} {'iter':>6} {'sample':>7} {'learn':>6} {'CPU':>6}  "
+          "load before")
     rows = []
     with tempfile.TemporaryDirectory(prefix="benchmarl-") as tmp:
         for pair in args.pairs:
@@ -122,17 +137,18 @@ def main() -> None:
             before = load()
             peer = time_benchmarl(python, model, iterations, Path(tmp) / pair)
             print(f"{pair:>5} {'BenchMARL':>16} {peer['iter']:6.1f} {peer['sample']:7.1f} "
-                  f"{peer['learn']:6.1f}  {before}", flush=True)
+                  f"{peer['learn']:6.1f} {peer['cpu']:6.1f}  {before}", flush=True)
             before = load()
             ours = time_ours(variant, iterations)
             print(f"{pair:>5} {'ours ' + variant:>16} {ours['iter']:6.1f} {ours['sample']:7.1f} "
-                  f"{ours['learn']:6.1f}  {before}", flush=True)
+                  f"{ours['learn']:6.1f} {ours['cpu']:6.1f}  {before}", flush=True)
             rows.append((pair, variant, ours, peer))
     ray.shutdown()
-    print(f"\n{'pair':>5} {'ours':>8} {'iter ratio':>10} {'learn ratio':>11}  (ours / BenchMARL)")
+    print(f"\n{'pair':>5} {'ours':>8} {'iter ratio':>10} {'learn ratio':>11} {'CPU ratio':>9}"
+          "  (ours / BenchMARL)")
     for pair, variant, ours, peer in rows:
         print(f"{pair:>5} {variant:>8} {ours['iter'] / peer['iter']:10.2f} "
-              f"{ours['learn'] / peer['learn']:11.2f}")
+              f"{ours['learn'] / peer['learn']:11.2f} {ours['cpu'] / peer['cpu']:9.2f}")
     print(load())
 
 
