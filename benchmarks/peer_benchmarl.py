@@ -71,13 +71,25 @@ TIMERS = {"iter": "timers_iteration_time.csv", "sample": "timers_collection_time
           "learn": "timers_training_time.csv"}
 
 
+def _peer_env() -> dict[str, str]:
+    """This environment for BenchMARL's processes: one thread, its venv's packages only."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    env.pop("PYTHONPATH", None)
+    return env
+
+
 def ensure_venv(venv: Path) -> Path:
     """``venv``'s python with BenchMARL 1.5.2 importable, creating the venv if needed."""
     python = venv / "bin" / "python"
     probe = "import benchmarl, torchrl, vmas; assert benchmarl.__version__ == '1.5.2'"
     if python.exists():
-        if subprocess.run([python, "-c", probe], capture_output=True).returncode == 0:
-            return python
+        for _ in range(2):  # twice: a busy machine can kill one import (memory)
+            found = subprocess.run([python, "-c", probe], env=_peer_env(), capture_output=True,
+                                   text=True)
+            if found.returncode == 0:
+                return python
+        why = (found.stderr.strip().splitlines() or ["?"])[-1]
+        print(f"{venv} has no working BenchMARL 1.5.2 ({why}); reinstalling", flush=True)
     print(f"installing BenchMARL 1.5.2 into {venv} (minutes)", flush=True)
     subprocess.run([sys.executable, "-m", "venv", "--clear", venv], check=True)
     for step in INSTALL_STEPS:
@@ -94,8 +106,7 @@ def _column(path: Path) -> list[float]:
 def time_benchmarl(python: Path, model: tuple[str, ...], iterations: int, folder: Path) -> dict:
     """Median seconds of BenchMARL's timers over ``iterations`` iterations after a warm-up."""
     folder.mkdir(parents=True, exist_ok=True)
-    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    env.pop("PYTHONPATH", None)  # BenchMARL's venv only
+    env = _peer_env()
     cmd = [python, "-m", "benchmarl.run", *COMMON, *model,
            f"experiment.max_n_iters={iterations + 1}", f"experiment.save_folder={folder}",
            f"hydra.run.dir={folder / 'hydra'}"]
