@@ -7,8 +7,10 @@ Navigation with 4 and 16 agents, 60 envs, 6000 env steps per iteration, minibatc
 10 epochs. A controlled comparison: the same sampled episodes and the same policy weights
 go through each variant's learner update (CoHet adds nothing to sampling, and the cost of
 HetGPPO's message passing depends on how many agents are within range, so comparing whole
-training runs would mix in behaviour). Per variant it prints the median update seconds,
-the iteration seconds (sampling + update) and the overhead against hetgppo. CoHet_team
+training runs would mix in behaviour). Each learner's first update is an untimed warm-up;
+then the variants' updates are timed in turn, ``--repeats`` rounds (so a change in the
+machine's load hits all of them). Per variant it prints the median update seconds, the
+iteration seconds (sampling + update) and the overhead against hetgppo. CoHet_team
 predicts every agent's next observation with every agent's model (Eq. 5 over all pairs), so
 its connector grows with n^2; the dynamics models' training grows with n.
 """
@@ -39,18 +41,15 @@ def _algo(variant: str, n_agents: int):
     ).build_algo()
 
 
-def _update_seconds(algo, episodes, weights, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        algo.learner_group._learner.module.set_state(weights)  # same start every time
-        eps = copy.deepcopy(episodes)
-        start = CLOCK[0]()
-        algo.learner_group.update(
-            episodes=eps, num_epochs=TRAINING["num_epochs"],
-            minibatch_size=TRAINING["minibatch_size"], shuffle_batch_per_epoch=True,
-        )
-        times.append(CLOCK[0]() - start)
-    return statistics.median(times)
+def _update_seconds(algo, episodes, weights) -> float:
+    algo.learner_group._learner.module.set_state(weights)  # same start every time
+    eps = copy.deepcopy(episodes)
+    start = CLOCK[0]()
+    algo.learner_group.update(
+        episodes=eps, num_epochs=TRAINING["num_epochs"],
+        minibatch_size=TRAINING["minibatch_size"], shuffle_batch_per_epoch=True,
+    )
+    return CLOCK[0]() - start
 
 
 def main() -> None:
@@ -73,17 +72,21 @@ def main() -> None:
         episodes = base.env_runner.sample(num_timesteps=TRAINING["train_batch_size_per_learner"])
         sample_s = CLOCK[0]() - start
         weights = base.learner_group._learner.module.get_state()
-        base_iter = None
-        for variant in ("hetgppo", "cohet_team", "cohet_self"):
-            algo = base if variant == "hetgppo" else _algo(variant, n)
-            update_s = _update_seconds(algo, episodes, weights, args.repeats)
+        algos = {"hetgppo": base, "cohet_team": _algo("cohet_team", n),
+                 "cohet_self": _algo("cohet_self", n)}
+        times: dict[str, list[float]] = {v: [] for v in algos}
+        for variant, algo in algos.items():  # warm-up: each learner's first update
+            _update_seconds(algo, episodes, weights)
+        for _ in range(args.repeats):  # interleaved, so load changes hit every variant
+            for variant, algo in algos.items():
+                times[variant].append(_update_seconds(algo, episodes, weights))
+        base_iter = sample_s + statistics.median(times["hetgppo"])
+        for variant, algo in algos.items():
+            update_s = statistics.median(times[variant])
             iter_s = sample_s + update_s
-            base_iter = base_iter or iter_s
             print(f"{n:6d} {variant:>10} {sample_s:8.2f} {update_s:8.2f} {iter_s:7.2f} "
                   f"{iter_s / base_iter - 1:8.1%}", flush=True)
-            if algo is not base:
-                algo.stop()
-        base.stop()
+            algo.stop()
     ray.shutdown()
 
 
