@@ -1,4 +1,4 @@
-"""The fast optimizer step computes RLlib's update: same parameters after a whole update."""
+"""The faster learner computes the same update: RLlib's optimizer step, the former einsum."""
 
 import copy
 import math
@@ -6,9 +6,12 @@ import math
 import numpy as np
 import pytest
 import torch
+from ray.rllib.policy.sample_batch import SampleBatch
 
 from rllib_cohet.config import build_ppo_config
+from rllib_cohet.learners.aligned_minibatch_iterator import take_rows
 from rllib_cohet.learners.fast_torch_learner import surely_finite
+from rllib_cohet.nn import StackedMLP, make_mlp
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
 
 SMALL = {"train_batch_size_per_learner": 600, "minibatch_size": 200, "num_epochs": 3}
@@ -60,3 +63,30 @@ def test_fast_update_equals_rllibs_update(ray_session, variant):
         assert any(k.startswith(DYNAMICS_MODULE_ID) for k in moved)
     for k in before:
         torch.testing.assert_close(fast[k], reference[k], rtol=0, atol=1e-5, msg=k)
+
+
+def test_stacked_mlp_equals_the_einsum_it_replaced_and_sees_new_weights():
+    torch.manual_seed(0)
+    mlps = [make_mlp(6, (8,), 3, "tanh", activate_last=True) for _ in range(3)]
+    x = torch.randn(5, 7, 3, 6)
+
+    def einsum_reference() -> torch.Tensor:  # the former implementation, plain torch ops
+        h = x
+        for depth in (0, 2):
+            w = torch.stack([m[depth].weight.T for m in mlps])
+            b = torch.stack([m[depth].bias for m in mlps])
+            h = torch.tanh(torch.einsum("...ki,kio->...ko", h, w) + b)
+        return h
+
+    torch.testing.assert_close(StackedMLP.from_mlps(mlps)(x), einsum_reference())
+    with torch.no_grad():  # the structure check is cached; the weights are read every call
+        mlps[1][0].weight.mul_(2.0)
+    torch.testing.assert_close(StackedMLP.from_mlps(mlps)(x), einsum_reference())
+
+
+def test_take_rows_gathers_tensor_and_array_columns_in_order():
+    batch = SampleBatch({"t": torch.arange(10.0).view(5, 2), "a": np.arange(5) * 10})
+    rows = np.array([4, 0, 2])
+    out = take_rows(batch, rows)
+    assert torch.equal(out["t"], torch.tensor([[8.0, 9.0], [0.0, 1.0], [4.0, 5.0]]))
+    assert out["a"].tolist() == [40, 0, 20]
