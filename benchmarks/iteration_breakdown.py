@@ -17,7 +17,7 @@ with none of cProfile's per-call overhead):
         [--iterations 3 | --short] [--paper] [--compare-with OTHER_CHECKOUT] [--clock cpu]
 
 ``--paper``: the paper-scale iteration (navigation, 4 agents, cohet_team, 60000 env steps,
-minibatch 4096, 40 epochs, 600 envs); default: BenchMARL's setting (3 agents, 60 envs, 6000
+minibatch 4096, 40 epochs, 60 envs as in the configs); default: BenchMARL's setting (3 agents, 60 envs, 6000
 steps, minibatch 400, 45 epochs). ``--compare-with DIR`` runs the same measurement with the
 ``rllib_cohet`` package of another checkout (e.g. a git worktree of an older commit) in a
 second process at the same time as this one (so that both see the same load; on 2 cores
@@ -42,7 +42,7 @@ PARTS = ("sampling", "connectors+GAE", "forward", "loss", "backward", "optimizer
 SMALL = {"n_agents": 3, "num_envs": 60, "variant": None,
          "training": {"train_batch_size_per_learner": 6000, "minibatch_size": 400,
                       "num_epochs": 45}}
-PAPER = {"n_agents": 4, "num_envs": 600, "variant": "cohet_team",
+PAPER = {"n_agents": 4, "num_envs": 60, "variant": "cohet_team",
          "training": {"train_batch_size_per_learner": 60000, "minibatch_size": 4096,
                       "num_epochs": 40}}
 
