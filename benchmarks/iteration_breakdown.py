@@ -19,9 +19,9 @@ with none of cProfile's per-call overhead):
 ``--paper``: the paper-scale iteration (navigation, 4 agents, cohet_team, 60000 env steps,
 minibatch 4096, 40 epochs, 60 envs as in the configs); default: BenchMARL's setting (3
 agents, 60 envs, 6000 steps, minibatch 400, 45 epochs). ``--compare-with DIR`` runs the
-same measurement with the ``rllib_cohet`` package of another checkout (e.g. a git worktree of an older commit) in a
-second process at the same time as this one (so that both see the same load; on 2 cores
-each gets one), and prints both, with the ratios (this / other).
+same measurement with the ``rllib_cohet`` package of another checkout (e.g. a git worktree
+of an older commit) in a second process at the same time as this one (so that both see the
+same load; on 2 cores each gets one), and prints both, with the ratios (this / other).
 """
 
 from __future__ import annotations
