@@ -11,7 +11,10 @@ Setting (BenchMARL's navigation defaults, which ``training_iteration.py`` copies
 one torch thread everywhere. Pairs, each BenchMARL run followed right away by ours:
 
 - ``ippo``: BenchMARL IPPO, MLP 2x256 actor and critic (its default model; one network
-  shared by the agents, BenchMARL's default) beside our ``ippo``;
+  shared by the agents, BenchMARL's default) beside our ``ippo`` (the HetGPPO network with
+  communication off, one RLModule per agent);
+- ``mlp``: the same BenchMARL run beside our ``ippo_mlp`` (RLlib's default MLP module per
+  agent);
 - ``gnn``: BenchMARL IPPO with a GNN actor (GraphConv over the full agent graph, then an MLP
   2x256; 256 features in between) beside our ``hetgppo``.
 
@@ -25,7 +28,7 @@ process's CPU time per iteration; BenchMARL's is its iteration's wall time times
 a core its whole run got (its CPU seconds over its wall seconds), an approximation.
 
     OMP_NUM_THREADS=1 python benchmarks/peer_benchmarl.py [--iterations 3] [--short]
-        [--pairs ippo gnn] [--venv DIR]
+        [--pairs ippo mlp gnn] [--venv DIR]
 """
 
 from __future__ import annotations
@@ -64,6 +67,7 @@ COMMON = (
 #: pair -> (BenchMARL model overrides, our variant).
 PAIRS: dict[str, tuple[tuple[str, ...], str]] = {
     "ippo": (("model=layers/mlp",), "ippo"),
+    "mlp": (("model=layers/mlp",), "ippo_mlp"),
     "gnn": (("model=sequence", "model/layers@model.layers.l1=gnn",
              "model/layers@model.layers.l2=mlp", "model.intermediate_sizes=[256]"), "hetgppo"),
 }
@@ -130,7 +134,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--iterations", type=int, default=3, help="timed, after one warm-up")
     parser.add_argument("--short", action="store_true", help="one timed iteration")
-    parser.add_argument("--pairs", nargs="+", choices=sorted(PAIRS), default=["ippo", "gnn"])
+    parser.add_argument("--pairs", nargs="+", choices=sorted(PAIRS),
+                        default=["ippo", "mlp", "gnn"])
     parser.add_argument("--venv", type=Path, default=DEFAULT_VENV,
                         help="BenchMARL's virtual environment (created if missing)")
     args = parser.parse_args()
@@ -141,12 +146,14 @@ def main() -> None:
           f"of {iterations} iteration(s) after a warm-up; seconds")
     print(f"{'pair':>5} {'side':>16} {'iter':>6} {'sample':>7} {'learn':>6} {'CPU':>6}  "
           "load before")
-    rows = []
+    rows, peers = [], {}
     with tempfile.TemporaryDirectory(prefix="benchmarl-") as tmp:
         for pair in args.pairs:
             model, variant = PAIRS[pair]
             before = load()
-            peer = time_benchmarl(python, model, iterations, Path(tmp) / pair)
+            if model not in peers:  # one BenchMARL run per model
+                peers[model] = time_benchmarl(python, model, iterations, Path(tmp) / pair)
+            peer = peers[model]
             print(f"{pair:>5} {'BenchMARL':>16} {peer['iter']:6.1f} {peer['sample']:7.1f} "
                   f"{peer['learn']:6.1f} {peer['cpu']:6.1f}  {before}", flush=True)
             before = load()

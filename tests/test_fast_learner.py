@@ -40,7 +40,7 @@ def _parameters(learner) -> dict[str, torch.Tensor]:
             for k, v in m.named_parameters()}
 
 
-@pytest.mark.parametrize("variant", ["cohet_team", "ippo"])
+@pytest.mark.parametrize("variant", ["cohet_team", "ippo_mlp"])
 def test_fast_update_equals_rllibs_update(ray_session, variant):
     algo = build_ppo_config(
         "navigation", variant, env_config={"max_steps": 10, "scenario_kwargs": {"n_agents": 3}},
