@@ -107,7 +107,7 @@ def render(checkpoint: str | Path, out: str | Path, *, max_steps: int | None = N
         for t in range(steps):
             # The runner's own acting step (this package's VmasEnvRunner): one joint forward,
             # the deterministic action, mapped to the env's action bounds.
-            _, to_env, _ = runner._act(obs, explore=False, random_actions=False, t=t)
+            _, to_env, _ = runner.act(obs, explore=False, random_actions=False, t=t)
             obs, rewards, terminated, truncated = batch.step(to_env)
             team_return += float(rewards[0].sum())
             frames.append(batch.env.render(mode="rgb_array", env_index=0))

@@ -40,8 +40,9 @@ from ray.rllib.utils.annotations import override
 
 from rllib_cohet.envs.actions import actions_for_env
 from rllib_cohet.envs.obs_layout import ObsLayout
-from rllib_cohet.intrinsic import BETA_MODES, intrinsic_reward, neighbour_mask, percent_scaled
+from rllib_cohet.intrinsic import intrinsic_reward, neighbour_mask, percent_scaled
 from rllib_cohet.rl_modules.dynamics_module import DYN_INPUT, DYN_TARGET, DYNAMICS_MODULE_ID
+from rllib_cohet.settings import IntrinsicSettings
 
 
 def fragment_ids(episodes: list, agent_id: str, loss_mask: torch.Tensor) -> torch.Tensor:
@@ -84,13 +85,13 @@ class CoHetIntrinsicReward(ConnectorV2):
     """Adds the intrinsic term to every agent's rewards and feeds the dynamics models.
 
     Args:
-        agent_ids: Agent (= module) ids in agent-axis order.
-        beta: Weight of the intrinsic reward, >= 0 (a percentage in ``"percent"`` mode).
-        beta_mode: ``"plain"`` (beta * r_int) or ``"percent"``
-            (:func:`~rllib_cohet.intrinsic.percent_scaled` per episode fragment).
-        variant: ``"team"`` (Eq. 6) or ``"self"``.
-        error: ``"l2"`` (paper) or ``"mse"`` (reference code).
-        comm_radius: Neighbourhood radius for Eqs. 3-6.
+        settings: CoHet's settings (``beta``, a percentage in ``beta_mode`` "percent";
+            ``beta_mode`` "plain" (beta * r_int) or "percent"
+            (:func:`~rllib_cohet.intrinsic.percent_scaled` per episode fragment);
+            ``variant`` "team" (Eq. 6) or "self"; ``error``; ``comm_radius`` of the
+            neighbourhoods in Eqs. 3-6).
+        agent_ids: Agent (= module) ids in agent-axis order (the env's).
+        layout: The env's observation layout.
         action_low, action_high: Bounds of one agent's action space.
         normalize_actions, clip_actions: RLlib's action post-processing settings, to turn
             the stored (sampled) actions into the actions the env applied.
@@ -101,12 +102,9 @@ class CoHetIntrinsicReward(ConnectorV2):
         input_observation_space=None,
         input_action_space=None,
         *,
+        settings: IntrinsicSettings,
         agent_ids: list[str],
-        beta: float,
-        beta_mode: str = "plain",
-        variant: str,
-        error: str,
-        comm_radius: float,
+        layout: ObsLayout,
         action_low,
         action_high,
         normalize_actions: bool,
@@ -114,12 +112,8 @@ class CoHetIntrinsicReward(ConnectorV2):
         **kwargs,
     ) -> None:
         super().__init__(input_observation_space, input_action_space, **kwargs)
-        self.agent_ids = list(agent_ids)
-        if beta_mode not in BETA_MODES:
-            raise ValueError(f"unknown beta_mode {beta_mode!r}; expected one of {BETA_MODES}")
-        self.beta, self.beta_mode = float(beta), beta_mode
-        self.variant, self.error = variant, error
-        self.comm_radius = float(comm_radius)
+        self.settings, self.agent_ids, self.layout = settings, list(agent_ids), layout
+        self.beta = float(settings.beta)
         self.action_low = torch.as_tensor(action_low, dtype=torch.float32)
         self.action_high = torch.as_tensor(action_high, dtype=torch.float32)
         self.normalize_actions, self.clip_actions = normalize_actions, clip_actions
@@ -132,7 +126,7 @@ class CoHetIntrinsicReward(ConnectorV2):
         next_obs = torch.stack([b[Columns.NEXT_OBS] for b in agents], dim=1)
         a = torch.stack([b[Columns.ACTIONS] for b in agents], dim=1)  # [B, n, A]
         real = agents[0][Columns.LOSS_MASK].bool()  # [B]: False on bootstrap rows
-        layout = ObsLayout.from_size(obs.shape[-1])
+        layout, s = self.layout, self.settings
         a_env = actions_for_env(a.float(), self.action_low, self.action_high,
                                 normalize=self.normalize_actions, clip=self.clip_actions)
         x = torch.cat([layout.scenario_obs(obs), a_env], dim=-1)  # o_i^t || a_i^t
@@ -140,19 +134,19 @@ class CoHetIntrinsicReward(ConnectorV2):
         dynamics = rl_module[DYNAMICS_MODULE_ID]
         pos, next_pos = layout.position(obs), layout.position(next_obs)
         with torch.no_grad():
-            if self.variant == "team":  # Eq. 5, only for the pairs Eq. 6 reads
-                n_i = neighbour_mask(pos, self.comm_radius) & neighbour_mask(
-                    next_pos, self.comm_radius)  # [b, i, j]: N_i^t ∩ N_i^{t+1}
+            if s.variant == "team":  # Eq. 5, only for the pairs Eq. 6 reads
+                n_i = neighbour_mask(pos, s.comm_radius) & neighbour_mask(
+                    next_pos, s.comm_radius)  # [b, i, j]: N_i^t ∩ N_i^{t+1}
                 predictions = dynamics.predict_pairs(x, n_i.transpose(1, 2))
             else:  # only the diagonal f_i(o_i, a_i) is read by the "self" variant
                 own = dynamics.predict_own(x)
                 predictions = torch.diag_embed(own.transpose(1, 2)).permute(0, 2, 3, 1)
             r_int = intrinsic_reward(
                 o_next, predictions, pos, next_pos,
-                comm_radius=self.comm_radius, variant=self.variant, error=self.error,
+                comm_radius=s.comm_radius, variant=s.variant, error=s.error,
             )  # Eqs. 3-6, [B, n]
         r_int = torch.where(real.unsqueeze(-1), r_int, torch.zeros_like(r_int))
-        if self.beta_mode == "plain":
+        if s.beta_mode == "plain":
             added = [self.beta * r_int[:, k] for k in range(len(agents))]
         else:  # per episode fragment; bootstrap rows are 0 in both inputs
             segment = fragment_ids(episodes, self.agent_ids[0], agents[0][Columns.LOSS_MASK])

@@ -23,6 +23,7 @@ the CoHet authors' code does (HetGPPO's ``node_velocity`` option).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 
@@ -70,11 +71,18 @@ class ObsLayout:
         return self.obs_dim - self.trim(keep_velocity)
 
     @classmethod
-    def from_size(
-        cls, size: int, pos_dim: int = 2, vel_dim: int = 2, *, state_prefix: bool = True
-    ) -> ObsLayout:
-        """The layout of a full observation vector of length ``size``."""
-        return cls(size - pos_dim - vel_dim, pos_dim, vel_dim, state_prefix)
+    def for_space(cls, fields: dict[str, int], space: Any) -> ObsLayout:
+        """The layout given as ``fields`` (the env's, from ``model_config["obs_layout"]``),
+        checked against the observation ``space`` it describes.
+
+        Raises:
+            ValueError: The space's vector is not ``size`` long.
+        """
+        layout = cls(**fields)
+        if tuple(space.shape) != (layout.size,):
+            raise ValueError(f"Observation space of shape {tuple(space.shape)} does not match "
+                             f"the env's observation layout {layout} (size {layout.size}).")
+        return layout
 
     def scenario_obs(self, obs: torch.Tensor) -> torch.Tensor:
         """``[..., size] -> [..., D]``: the scenario's own observation o_i."""

@@ -10,7 +10,6 @@ sub-envs without touching the others. The RLlib :class:`~rllib_cohet.envs.VmasMu
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
@@ -21,44 +20,20 @@ import vmas
 from rllib_cohet.envs.heterogeneity import apply_traits, resolve_traits
 from rllib_cohet.envs.obs_layout import ObsLayout
 from rllib_cohet.envs.scenarios import check_scenario_kwargs, scenario_class
+from rllib_cohet.settings import EnvSettings
 
 #: The paper's episode length.
-DEFAULT_MAX_STEPS = 200
+DEFAULT_MAX_STEPS: int = EnvSettings.defaults()["max_steps"]
 
 
-@dataclass
-class VmasConfig:
-    """What defines a VMAS env; the ``env_config`` keys of our RLlib env, with defaults.
-
-    Attributes:
-        scenario: One of :data:`~rllib_cohet.envs.scenarios.SCENARIOS` or
-            ``package.module:ClassName`` (see :func:`~rllib_cohet.envs.scenarios.scenario_class`).
-        scenario_kwargs: Passed to the VMAS scenario; unknown keys are an error.
-        heterogeneity: ``"preset"``, ``"none"``, a traits dict, or ``None`` (default: the
-            preset where the scenario has one, else none; see
-            :mod:`rllib_cohet.envs.heterogeneity`).
-        max_steps: Episode length; episodes are truncated after this many steps.
-        device: Torch device VMAS simulates on (``"cpu"`` or ``"cuda"``).
-        seed: Seed of the first reset (``None``: RLlib's ``config.debugging(seed=...)``).
-    """
-
-    scenario: str = "navigation"
-    scenario_kwargs: dict[str, Any] = field(default_factory=dict)
-    heterogeneity: Any = None
-    max_steps: int = DEFAULT_MAX_STEPS
-    device: str = "cpu"
-    seed: int | None = None
+class VmasConfig(EnvSettings):
+    """What defines a VMAS env: :class:`~rllib_cohet.settings.EnvSettings` (the ``env_config``
+    keys of our RLlib env, with their defaults), checked against the scenario."""
 
     @classmethod
     def from_dict(cls, config: dict[str, Any]) -> VmasConfig:
-        """Builds a config from an ``env_config`` dict, rejecting unknown keys."""
-        valid = set(cls.__dataclass_fields__)
-        unknown = sorted(set(config) - valid)
-        if unknown:
-            raise ValueError(f"Unknown env_config keys {unknown}; valid keys: {sorted(valid)}.")
-        cfg = cls(**dict(config))
-        if not isinstance(cfg.max_steps, int) or cfg.max_steps <= 0:
-            raise ValueError(f"env_config max_steps must be a positive int, got {cfg.max_steps!r}.")
+        """Builds a config from an ``env_config`` dict, rejecting unknown keys and kwargs."""
+        cfg = cls.from_env_config(config)
         check_scenario_kwargs(cfg.scenario, cfg.scenario_kwargs)
         return cfg
 
@@ -106,11 +81,6 @@ def _check_alike(scenario: str, what: str, agents: list, spaces: list) -> None:
 def agent_ids(n_agents: int) -> list[str]:
     """RLlib agent ids ``agent_0 .. agent_{n-1}`` (VMAS's own order)."""
     return [f"agent_{k}" for k in range(n_agents)]
-
-
-def agent_index(agent_id: str) -> int:
-    """``"agent_12" -> 12``: the agent's position on the agent axis (inverse of agent_ids)."""
-    return int(str(agent_id).rsplit("_", 1)[-1])
 
 
 class VmasBatch:

@@ -25,6 +25,8 @@ agents) and ``agent_mean_episode_return_mean`` (mean over agents).
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import time
 import uuid
@@ -57,6 +59,7 @@ from rllib_cohet.envs.episode_builder import Rollout, build_episodes
 from rllib_cohet.envs.episode_callbacks import EpisodeCallbacks
 from rllib_cohet.envs.vmas_batch import VmasBatch, VmasConfig
 from rllib_cohet.envs.vmas_vector_env import VmasVectorEnv
+from rllib_cohet.rllib_compat import custom_env_connectors
 from rllib_cohet.threads import pin_torch_threads
 
 TEAM_EPISODE_RETURN_MEAN = "team_episode_return_mean"
@@ -74,9 +77,7 @@ class VmasEnvRunner(MultiAgentEnvRunner):
     @override(MultiAgentEnvRunner)
     def __init__(self, config: AlgorithmConfig, **kwargs) -> None:
         pin_torch_threads()
-        if config._env_to_module_connector is not None or (
-            config._module_to_env_connector is not None
-        ):
+        if any(c is not None for c in custom_env_connectors(config)):
             raise ValueError(
                 "VmasEnvRunner runs no env-to-module / module-to-env connectors; remove the "
                 "custom connector or use RLlib's MultiAgentEnvRunner with VmasMultiAgentEnv."
@@ -96,10 +97,9 @@ class VmasEnvRunner(MultiAgentEnvRunner):
         if self.env is not None:
             self.env.close()
         vmas_config = VmasConfig.from_dict(dict(self.config.env_config))
-        if vmas_config.seed is None:
-            vmas_config.seed = self._seed  # RLlib's seed, offset per worker
-        else:
-            vmas_config.seed += self.worker_index or 0
+        seed = (self._seed if vmas_config.seed is None  # RLlib's seed, offset per worker
+                else vmas_config.seed + (self.worker_index or 0))
+        vmas_config = dataclasses.replace(vmas_config, seed=seed)
         self.env = VmasVectorEnv(VmasBatch(vmas_config, self.config.num_envs_per_env_runner))
         self.num_envs = self.env.num_envs
         batch = self.env.batch
@@ -144,8 +144,13 @@ class VmasEnvRunner(MultiAgentEnvRunner):
 
     # ------------------------------------------------------------------ acting
 
-    def _act(self, obs: torch.Tensor, explore: bool, random_actions: bool, t: int):
-        """``obs [N, n, S]`` -> (actions as sampled ``[N, n, A]``, to env, extra outputs)."""
+    def act(self, obs: torch.Tensor, explore: bool, random_actions: bool, t: int):
+        """``obs [N, n, S]`` -> (actions as sampled ``[N, n, A]``, to env, extra outputs).
+
+        The runner's acting step: one joint module forward, the action distribution sampled
+        (``explore``) or its mean, mapped to the env's action bounds. ``rllib render``
+        reuses it.
+        """
         if random_actions:
             u = torch.rand(*obs.shape[:2], self._act_low.shape[0])
             a = self._act_low + u * (self._act_high - self._act_low)
@@ -212,7 +217,7 @@ class VmasEnvRunner(MultiAgentEnvRunner):
         callbacks = self._episode_callbacks
         n_done, t = 0, 0
         while (t < num_steps) if num_episodes is None else (n_done < num_episodes):
-            a, a_env, extra = self._act(obs[-1], explore, random_actions, t_global + t * N)
+            a, a_env, extra = self.act(obs[-1], explore, random_actions, t_global + t * N)
             next_obs, r, term, trunc = self.env.batch.step(a_env)
             r, term, trunc = r.cpu(), term.cpu(), trunc.cpu()
             self._ep_return += r

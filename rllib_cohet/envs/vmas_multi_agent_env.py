@@ -35,6 +35,7 @@ class VmasMultiAgentEnv(MultiAgentEnv):
         super().__init__()
         pin_torch_threads()
         self.vmas_config = VmasConfig.from_dict(dict(config or {}))
+        self._first_seed = self.vmas_config.seed  # only the first reset uses it
         self.batch = VmasBatch(self.vmas_config, num_envs=1)
         self.layout = self.batch.layout
         self.agents = self.possible_agents = list(self.batch.agent_ids)
@@ -48,8 +49,7 @@ class VmasMultiAgentEnv(MultiAgentEnv):
         self, *, seed: int | None = None, options: dict | None = None
     ) -> tuple[MultiAgentDict, MultiAgentDict]:
         if seed is None:
-            seed = self.vmas_config.seed
-            self.vmas_config.seed = None  # only the first reset uses the configured seed
+            seed, self._first_seed = self._first_seed, None
         obs = self.batch.reset(seed=seed)
         return self._per_agent(obs[0]), {aid: {} for aid in self.agents}
 

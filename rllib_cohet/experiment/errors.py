@@ -1,11 +1,8 @@
-"""The one error type of experiment loading; the CLI prints its message and exits 2."""
+"""The one error type of experiment loading; the CLI prints its message and exits 2.
 
-from __future__ import annotations
+It is :class:`rllib_cohet.settings.ExperimentError`, defined with the settings it reports on.
+"""
 
+from rllib_cohet.settings import ExperimentError
 
-class ExperimentError(ValueError):
-    """A user error in an experiment file or a command-line override.
-
-    The message is the whole report: it names the key (``config.lr``, ``cohet.beta``), says
-    what is wrong and what to do, and fits on one line.
-    """
+__all__ = ["ExperimentError"]

@@ -20,57 +20,38 @@ from typing import Any
 from rllib_cohet.experiment import schema
 from rllib_cohet.experiment.errors import ExperimentError
 from rllib_cohet.experiment.yaml_io import BASE_KEY, apply_override, read_yaml, resolve_base
+from rllib_cohet.settings import PPOSettings, RunSettings, check_keys
 
 _NAME_RE = re.compile(r"[A-Za-z0-9_.-]+")
 
 
-@dataclass
+@dataclass(frozen=True)
 class Experiment:
     """One validated experiment.
 
     Attributes:
         name: The experiment name (the file's top-level key); Tune's experiment folder.
-        scenario: The VMAS scenario (``env:``).
+        settings: Every setting of the run (:class:`~rllib_cohet.settings.RunSettings`).
         stop: Tune stop criteria (``stop:``), metric -> value.
-        config: RLlib ``config:`` keys, validated (``lambda`` already renamed ``lambda_``).
         checkpoint: ``tune.CheckpointConfig`` arguments (``checkpoint_config:``).
-        plugin: The ``cohet:`` block.
         source: The file it came from (for messages).
     """
 
     name: str
-    scenario: str
+    settings: RunSettings
     stop: dict[str, float] = field(default_factory=dict)
-    config: dict[str, Any] = field(default_factory=dict)
     checkpoint: dict[str, Any] = field(default_factory=dict)
-    plugin: dict[str, Any] = field(default_factory=dict)
     source: str = "<experiment>"
 
     @property
-    def variant(self) -> str | None:
-        """The variant named in the file (``None``: build_ppo_config's default)."""
-        return self.plugin.get("variant")
+    def scenario(self) -> str:
+        """The VMAS scenario (``env:``)."""
+        return self.settings.scenario
 
-    def build_kwargs(self) -> dict[str, Any]:
-        """The keyword arguments of :func:`~rllib_cohet.config.build_ppo_config`."""
-        p, c = self.plugin, self.config
-        kwargs: dict[str, Any] = {"scenario": self.scenario}
-        for key in ("variant", "policy", "comm_radius", "model_config", "env_runner"):
-            if key in p:
-                kwargs[key] = p[key]
-        if "device" in p:
-            kwargs["vmas_device"] = p["device"]
-        kwargs.update({k: c[k] for k in schema.RUNNER_KEYS if k in c})
-        # build_ppo_config arguments that take a dict of the given keys (omitted when empty).
-        grouped = (("cohet", p, schema.COHET_SETTING_KEYS),
-                   ("env_config", p, schema.ENV_CONFIG_KEYS),
-                   ("fault_tolerance", c, schema.FAULT_TOLERANCE_KEYS),
-                   ("training", c, schema.TRAINING_KEYS))
-        for argument, source, keys in grouped:
-            values = {k: source[k] for k in keys if k in source}
-            if values:
-                kwargs[argument] = values
-        return kwargs
+    @property
+    def variant(self) -> str:
+        """The variant (``variant:``)."""
+        return self.settings.variant
 
 
 def load_experiment(
@@ -95,6 +76,9 @@ def load_experiment(
     """
     path = Path(path)
     data = read_yaml(path)
+    if data is None:
+        raise ExperimentError(f"{path}: the file is empty; an experiment file holds one "
+                              f"experiment name mapping to its settings (env, run, ...)")
     if not isinstance(data, dict) or len(data) != 1:
         names = list(data) if isinstance(data, dict) else type(data).__name__
         body_keys = set(schema.EXPERIMENT_KEYS) | {BASE_KEY}
@@ -115,9 +99,9 @@ def load_experiment(
         )
     if not isinstance(body, dict):
         raise ExperimentError(f"{path}: experiment {name!r} must map to a mapping of settings")
-    body = resolve_base(body, path)
+    body = resolve_base(move_old_keys(body, path), path, prepare=move_old_keys)
     for assignment in overrides:
-        apply_override(body, assignment)
+        apply_override(body, assignment, rename=schema.moved_key)
     if stop is not None:
         body["stop"] = _parse_stop_json(stop)
     if checkpoint_freq is not None:
@@ -140,9 +124,43 @@ def _parse_stop_json(text: str) -> dict[str, Any]:
     return stop
 
 
+def move_old_keys(body: dict[str, Any], origin: Path) -> dict[str, Any]:
+    """``body`` with the keys of older files (``cohet.beta``, ``config.seed``) where they
+    live now (``intrinsic.beta``, ``runner.seed``; see :func:`.schema.moved_key`)."""
+    out = dict(body)
+    old = out.pop(schema.OLD_PLUGIN_BLOCK, None) or {}
+    if not isinstance(old, dict):
+        raise ExperimentError(f"{origin}: {schema.OLD_PLUGIN_BLOCK} must be a mapping")
+    moves = [(schema.OLD_PLUGIN_BLOCK, k, v) for k, v in old.items()]
+    if isinstance(out.get("config"), dict):
+        out["config"] = dict(out["config"])
+        moves += [("config", k, out["config"].pop(k)) for k in list(out["config"])
+                  if ("config", k) in schema.MOVED]
+    for block, key, value in moves:
+        path = schema.moved_key([block, key])
+        if path == [block, key]:
+            raise ExperimentError(_unknown_old_key(block, key))
+        node = out
+        for part in path[:-1]:
+            node[part] = dict(node.get(part) or {})
+            node = node[part]
+        if path[-1] in node:
+            raise ExperimentError(f"{block}.{key} and {'.'.join(path)} are the same setting; "
+                                  f"give one")
+        node[path[-1]] = value
+    return out
+
+
+def _unknown_old_key(block: str, key: str) -> str:
+    valid = [k for b, k in schema.MOVED if b == block]
+    match = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
+    hint = f"did you mean {block}.{match[0]}?" if match else f"valid keys: {sorted(valid)}"
+    return f"unknown key {block}.{key} in {block}; {hint}"
+
+
 def _validate(name: str, body: dict[str, Any], source: str) -> Experiment:
-    _check_keys(body, schema.EXPERIMENT_KEYS, "", schema.LEGACY_EXPERIMENT_KEYS,
-                also_valid=(BASE_KEY,), legacy_what="a key of the old tune.run() experiment spec")
+    check_keys(body, schema.EXPERIMENT_KEYS, "", schema.LEGACY_EXPERIMENT_KEYS,
+               also_valid=(BASE_KEY,), legacy_what="a key of the old tune.run() experiment spec")
     for key in schema.REQUIRED_EXPERIMENT_KEYS:
         if key not in body:
             raise ExperimentError(f"experiment {name!r} has no {key}: key")
@@ -158,81 +176,15 @@ def _validate(name: str, body: dict[str, Any], source: str) -> Experiment:
                     f"config.{old} and config.{new} are the same setting; give one"
                 )
             config[new] = config.pop(old)
-    _check_keys(config, schema.CONFIG_KEYS, "config.", schema.LEGACY_CONFIG_KEYS,
-                schema.MANAGED_CONFIG_KEYS, also_valid=tuple(schema.ALIASES))
-    if "callbacks" in config:
-        _check_callbacks_module(config["callbacks"])
+    check_keys(config, PPOSettings.specs(), "config.", schema.LEGACY_CONFIG_KEYS,
+               schema.MANAGED_CONFIG_KEYS, also_valid=tuple(schema.ALIASES))
     checkpoint = dict(body.get("checkpoint_config", {}))
-    _check_keys(checkpoint, schema.CHECKPOINT_KEYS, "checkpoint_config.")
-    plugin = dict(body.get("cohet", {}))
-    _check_keys(plugin, schema.PLUGIN_KEYS, "cohet.", schema.LEGACY_PLUGIN_KEYS)
-    if "comm_radius" in plugin.get("model_config", {}):
-        raise ExperimentError(
-            "cohet.model_config.comm_radius: set cohet.comm_radius instead (one radius for "
-            "the GNN and CoHet's neighbourhoods)"
-        )
+    check_keys(checkpoint, schema.CHECKPOINT_KEYS, "checkpoint_config.")
     stop = dict(body.get("stop", {}))
     _check_stop(stop)
-    return Experiment(name, body["env"], stop, config, checkpoint, plugin, source)
-
-
-def _check_keys(
-    block: dict[str, Any],
-    specs: dict[str, schema.Spec],
-    prefix: str,
-    legacy: dict[str, str] | None = None,
-    managed: dict[str, str] | None = None,
-    *,
-    also_valid: tuple[str, ...] = (),
-    legacy_what: str = "an old-API-stack key that RLlib's new stack ignores",
-) -> None:
-    """Checks every key of ``block`` against ``specs`` (names in messages: ``prefix + key``).
-
-    Args:
-        block: The mapping to check.
-        specs: Its valid keys and what each accepts.
-        prefix: The block's name in messages (``"config."``; ``""`` for the experiment).
-        legacy: Old keys -> their replacement ("... is {legacy_what}; use ...").
-        managed: Keys set elsewhere here -> why ("... is not set here: ...").
-        also_valid: Further names to suggest for a typo (aliases, ``base``).
-        legacy_what: How ``legacy`` keys are described.
-    """
-    for key, value in block.items():
-        if not isinstance(key, str):
-            raise ExperimentError(f"{prefix}{key!r}: keys must be strings")
-        if key not in specs:
-            if legacy and key in legacy:
-                raise ExperimentError(f"{prefix}{key} is {legacy_what}; use {legacy[key]}")
-            if managed and key in managed:
-                raise ExperimentError(f"{prefix}{key} is not set here: {managed[key]}")
-            valid = [*specs, *also_valid]
-            match = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
-            hint = f"did you mean {prefix}{match[0]}?" if match else f"valid keys: {sorted(valid)}"
-            where = f"in {prefix.rstrip('.')}" if prefix else "in the experiment"
-            raise ExperimentError(f"unknown key {prefix}{key} {where}; {hint}")
-        spec = specs[key]
-        if not spec.accepts(value):
-            raise ExperimentError(
-                f"{prefix}{key} must be {spec.kind}, got {value!r} ({type(value).__name__})"
-            )
-
-
-def _check_callbacks_module(path: str) -> None:
-    """The module of ``config.callbacks`` can be found (found, not imported: Ray stays out)."""
-    import importlib.util
-    import os
-    import sys
-
-    module = path.rpartition(".")[0]
-    if os.getcwd() not in sys.path and "" not in sys.path:
-        sys.path.append(os.getcwd())  # as import_callbacks does
-    try:
-        found = importlib.util.find_spec(module) is not None
-    except (ImportError, ValueError):
-        found = False
-    if not found:
-        raise ExperimentError(f"config.callbacks {path!r}: cannot import {module!r} (no such "
-                              f"module); put it in the current folder or on PYTHONPATH")
+    sections = {kw: body.get(section.SECTION) for kw, section in RunSettings.SECTIONS.items()}
+    settings = RunSettings.create(body["env"], body.get("variant"), **{**sections, "ppo": config})
+    return Experiment(name, settings, stop, checkpoint, source)
 
 
 def _check_stop(stop: dict[str, Any]) -> None:

@@ -17,6 +17,7 @@ Pure Python (PyYAML only): nothing here imports Ray or torch.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -89,13 +90,15 @@ def read_yaml(path: Path) -> Any:
         raise ExperimentError(msg if msg.startswith(str(path)) else f"{path}: {msg}") from None
 
 
-def resolve_base(body: dict[str, Any], origin: Path, chain: tuple[Path, ...] = ()) -> dict:
+def resolve_base(body: dict[str, Any], origin: Path, chain: tuple[Path, ...] = (),
+                 prepare: Callable[[dict, Path], dict] | None = None) -> dict:
     """Returns ``body`` merged over its ``base:`` chain (see the module docstring).
 
     Args:
         body: One experiment body, possibly with a ``base`` key.
         origin: The file ``body`` came from (relative base paths start from its folder).
         chain: Files already being included (to refuse cycles).
+        prepare: Applied to each base body read (e.g. renaming older keys) before merging.
     """
     if BASE_KEY not in body:
         return body
@@ -110,7 +113,9 @@ def resolve_base(body: dict[str, Any], origin: Path, chain: tuple[Path, ...] = (
     base = read_yaml(path)
     if not isinstance(base, dict):
         raise ExperimentError(f"{path}: a base file must hold one mapping (an experiment body)")
-    base = resolve_base(base, path, (*chain, origin.resolve()))
+    if prepare is not None:
+        base = prepare(base, path)
+    base = resolve_base(base, path, (*chain, origin.resolve()), prepare)
     own = {k: v for k, v in body.items() if k != BASE_KEY}
     return merge(base, own)
 
@@ -130,8 +135,11 @@ def merge(base: dict[str, Any], over: dict[str, Any], top: bool = True) -> dict[
     return out
 
 
-def apply_override(body: dict[str, Any], assignment: str) -> None:
+def apply_override(body: dict[str, Any], assignment: str,
+                   rename: Callable[[list[str]], list[str]] | None = None) -> None:
     """Applies one ``--set key.path=value`` to ``body`` in place.
+
+    ``rename`` maps the dotted key's parts first (e.g. an older file's key to its place now).
 
     The value is parsed as YAML (``1e-4`` a float, ``true`` a bool, ``[64, 64]`` a list,
     ``null`` None); missing intermediate mappings are created. Whether the key is valid is
@@ -150,6 +158,8 @@ def apply_override(body: dict[str, Any], assignment: str) -> None:
     if not raw.strip():
         raise ExperimentError(f"--set {assignment!r}: no value after '=' (use null for None)")
     value = parse_yaml(raw, f"--set {assignment!r}")
+    if rename is not None:
+        parts = rename(parts)
     node = body
     for depth, part in enumerate(parts[:-1]):
         child = node.setdefault(part, {})

@@ -47,11 +47,22 @@ class AlignedMiniBatchIterator(MiniBatchCyclicIterator):
     Same contract as :class:`MiniBatchCyclicIterator`: ``num_total_minibatches`` minibatches
     of ``minibatch_size`` rows per module, a new order each time the data is used up (an
     epoch). Every module batch must have the same number of rows; recurrent (sequence)
-    batches are not supported.
+    batches are not supported. Its own copies of the arguments (``batch``, ...) are what it
+    reads; the parent's private attributes are not.
     """
 
+    def __init__(self, batch: MultiAgentBatch, *, num_epochs: int = 1,
+                 minibatch_size: int, shuffle_batch_per_epoch: bool = False,
+                 num_total_minibatches: int = 0, **kwargs) -> None:
+        super().__init__(batch, num_epochs=num_epochs, minibatch_size=minibatch_size,
+                         shuffle_batch_per_epoch=shuffle_batch_per_epoch,
+                         num_total_minibatches=num_total_minibatches, **kwargs)
+        self.batch, self.minibatch_size, self.shuffle = batch, minibatch_size, shuffle_batch_per_epoch
+        self.num_total_minibatches = num_total_minibatches or self.num_minibatches(
+            batch, num_epochs=num_epochs, minibatch_size=minibatch_size)
+
     def __iter__(self) -> Iterator[MultiAgentBatch]:
-        batches = self._batch.policy_batches
+        batches = self.batch.policy_batches
         lengths = {mid: len(b) for mid, b in batches.items()}
         if len(set(lengths.values())) != 1:
             raise ValueError(
@@ -61,11 +72,11 @@ class AlignedMiniBatchIterator(MiniBatchCyclicIterator):
         if any(Columns.SEQ_LENS in b for b in batches.values()):
             raise ValueError("AlignedMiniBatchIterator does not support recurrent batches.")
         n = next(iter(lengths.values()))
-        shuffle = self._shuffle_batch_per_epoch
+        shuffle = self.shuffle
         order = np.random.permutation(n) if shuffle else np.arange(n)
         cursor = 0
-        while self._minibatch_count < self._num_total_minibatches:
-            rows, need = [], self._minibatch_size
+        for _ in range(self.num_total_minibatches):
+            rows, need = [], self.minibatch_size
             while need > 0:
                 take = order[cursor : cursor + need]
                 rows.append(take)
@@ -76,6 +87,5 @@ class AlignedMiniBatchIterator(MiniBatchCyclicIterator):
                     order = np.random.permutation(n) if shuffle else order
             rows = np.concatenate(rows)
             yield MultiAgentBatch(
-                {mid: take_rows(b, rows) for mid, b in batches.items()}, len(self._batch)
+                {mid: take_rows(b, rows) for mid, b in batches.items()}, len(self.batch)
             )
-            self._minibatch_count += 1

@@ -9,6 +9,7 @@ from ray.rllib.utils.minibatch_utils import MiniBatchCyclicIterator
 from rllib_cohet.learners.aligned_minibatch_iterator import AlignedMiniBatchIterator
 from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.gradient_all_reduce import AllReduceGradientsMixin
+from rllib_cohet.rllib_compat import cyclic_iterator_args
 from rllib_cohet.threads import pin_torch_threads
 
 
@@ -34,10 +35,11 @@ class AlignedPPOTorchLearner(AllReduceGradientsMixin, FastPPOTorchLearner):
         stock = super()._create_iterator_if_necessary(shuffle_batch_per_epoch=False, **kwargs)
         if not isinstance(stock, MiniBatchCyclicIterator):
             return stock  # None (skip), a dummy iterator (no minibatching), or data iterators
+        args = cyclic_iterator_args(stock)
         return AlignedMiniBatchIterator(
-            stock._batch,
+            args.batch,
             num_epochs=kwargs.get("num_epochs", 1),
-            minibatch_size=stock._minibatch_size,
+            minibatch_size=args.minibatch_size,
             shuffle_batch_per_epoch=shuffle_batch_per_epoch and kwargs.get("num_epochs", 1) > 1,
-            num_total_minibatches=stock._num_total_minibatches,
+            num_total_minibatches=args.num_total_minibatches,
         )

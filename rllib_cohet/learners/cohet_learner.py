@@ -4,12 +4,9 @@
 :class:`~rllib_cohet.connectors.CoHetIntrinsicReward` (after ``NumpyToTensor``, i.e. before
 GAE), and gives the learner-only dynamics module its own optimizer and learning rate. It is
 combined with each policy learner below (the paper: CoHet works with any decentralised
-policy optimiser); settings come from ``config.learner_config_dict["cohet"]``:
-
-``beta`` (>= 0), ``beta_mode`` ("plain"/"percent"), ``variant`` ("team"/"self"), ``error``
-("l2"/"mse"), ``comm_radius``,
-``dynamics_lr`` (default 1e-3), ``dynamics_epochs`` (passes of the dynamics models over each
-update's data; ``None``: as many as PPO's ``num_epochs``).
+policy optimiser). Its settings are one :class:`~rllib_cohet.settings.IntrinsicSettings`,
+read once in ``build()`` (``self.intrinsic``); the agent order and the observation layout
+are the dynamics module's (from the config, i.e. the env's).
 """
 
 from __future__ import annotations
@@ -21,13 +18,15 @@ from ray.rllib.connectors.common.add_observations_from_episodes_to_batch import 
 )
 from ray.rllib.connectors.common.numpy_to_tensor import NumpyToTensor
 from ray.rllib.connectors.learner import AddNextObservationsFromEpisodesToTrainBatch
+from ray.rllib.utils.minibatch_utils import MiniBatchCyclicIterator
 
 from rllib_cohet.connectors.cohet_intrinsic_reward import CoHetIntrinsicReward
-from rllib_cohet.envs.vmas_batch import agent_index
 from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.gradient_all_reduce import AllReduceGradientsMixin
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
+from rllib_cohet.rllib_compat import iterator_batch, learner_connector, learner_module_spec
+from rllib_cohet.settings import IntrinsicSettings
 from rllib_cohet.threads import pin_torch_threads
 
 
@@ -41,27 +40,26 @@ class CoHetLearnerMixin(AllReduceGradientsMixin):
 
     def build(self) -> None:
         pin_torch_threads()
+        #: The CoHet settings, read once from the config.
+        self.intrinsic = IntrinsicSettings.from_learner_config(self.config)
         # The dynamics models see one agent's spaces (RLlib fills in only the agents').
-        specs = self._module_spec.rl_module_specs
+        specs = learner_module_spec(self).rl_module_specs
         agent_spec = next(s for mid, s in specs.items() if mid != DYNAMICS_MODULE_ID)
         specs[DYNAMICS_MODULE_ID].observation_space = agent_spec.observation_space
         specs[DYNAMICS_MODULE_ID].action_space = agent_spec.action_space
         super().build()
-        cohet = self.config.learner_config_dict["cohet"]
-        agent_ids = [mid for mid in self.module.keys() if mid != DYNAMICS_MODULE_ID]
-        space = self.module[agent_ids[0]].action_space
-        self._learner_connector.insert_after(
+        dynamics = self.module[DYNAMICS_MODULE_ID]
+        space = self.module[dynamics.agent_ids[0]].action_space
+        pipeline = learner_connector(self)
+        pipeline.insert_after(
             AddObservationsFromEpisodesToBatch, AddNextObservationsFromEpisodesToTrainBatch()
         )
-        self._learner_connector.insert_after(
+        pipeline.insert_after(
             NumpyToTensor,
             CoHetIntrinsicReward(
-                agent_ids=sorted(agent_ids, key=agent_index),
-                beta=cohet["beta"],
-                beta_mode=cohet.get("beta_mode", "plain"),
-                variant=cohet["variant"],
-                error=cohet["error"],
-                comm_radius=cohet["comm_radius"],
+                settings=self.intrinsic,
+                agent_ids=dynamics.agent_ids,
+                layout=dynamics.layout,
                 action_low=space.low,
                 action_high=space.high,
                 normalize_actions=self.config.normalize_actions,
@@ -71,8 +69,8 @@ class CoHetLearnerMixin(AllReduceGradientsMixin):
 
     def _create_iterator_if_necessary(self, **kwargs):
         iterator = super()._create_iterator_if_necessary(**kwargs)
-        epochs = self.config.learner_config_dict["cohet"]["dynamics_epochs"]
-        if iterator is None or epochs is None or not hasattr(iterator, "_batch"):
+        epochs = self.intrinsic.dynamics_epochs
+        if epochs is None or not isinstance(iterator, MiniBatchCyclicIterator):
             return iterator
         return _DynamicsEpochs(iterator, epochs)
 
@@ -80,13 +78,12 @@ class CoHetLearnerMixin(AllReduceGradientsMixin):
         if module_id != DYNAMICS_MODULE_ID:
             return super().configure_optimizers_for_module(module_id, config)
         module = self.module[module_id]
-        lr = self.config.learner_config_dict["cohet"]["dynamics_lr"]
         self.register_optimizer(
             module_id=module_id,
             optimizer_name="dynamics",
             optimizer=torch.optim.Adam(module.parameters()),
             params=self.get_parameters(module),
-            lr_or_lr_schedule=lr,
+            lr_or_lr_schedule=self.intrinsic.dynamics_lr,
         )
 
 
@@ -97,7 +94,7 @@ class _DynamicsEpochs:
 
     def __init__(self, iterator, epochs: int) -> None:
         self.iterator, self.epochs = iterator, epochs
-        self.rows = len(iterator._batch.policy_batches.get(DYNAMICS_MODULE_ID, ()))
+        self.rows = len(iterator_batch(iterator).policy_batches.get(DYNAMICS_MODULE_ID, ()))
 
     def __iter__(self):
         seen = 0

@@ -7,6 +7,7 @@ from ray.rllib.utils.annotations import override
 
 from rllib_cohet.connectors.add_joint_embeddings import AddJointEmbeddings
 from rllib_cohet.learners.aligned_ppo_learner import AlignedPPOTorchLearner
+from rllib_cohet.rllib_compat import learner_connector
 
 
 class HetGPPOLearner(AlignedPPOTorchLearner):
@@ -15,4 +16,4 @@ class HetGPPOLearner(AlignedPPOTorchLearner):
     @override(AlignedPPOTorchLearner)
     def build(self) -> None:
         super().build()
-        self._learner_connector.insert_before(GeneralAdvantageEstimation, AddJointEmbeddings())
+        learner_connector(self).insert_before(GeneralAdvantageEstimation, AddJointEmbeddings())

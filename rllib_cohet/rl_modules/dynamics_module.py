@@ -32,26 +32,27 @@ DYN_INPUT = "dynamics_input"  # [B, n, D + A]: o_i^t || a_i^t for every agent i
 DYN_TARGET = "dynamics_target"  # [B, n, D]: o_i^{t+1}
 DYN_PRED = "dynamics_prediction"  # [B, n, D]: f_i(o_i^t, a_i^t)
 
-DYNAMICS_DEFAULTS: dict[str, Any] = {"hidden": 128, "loss_dims": None}
-
 
 class CoHetDynamicsModule(TorchRLModule, SelfSupervisedLossAPI):
     """``f_i`` for every agent i: ``[B, n, D + A] -> [B, n, D]`` (each agent on its own input).
 
-    ``model_config``: ``agent_ids`` (agent order), ``hidden`` (default 128) and
-    ``loss_dims`` (``None``: the loss over all D dims; ``[start, stop)``: over those). Its
-    observation and action spaces are one agent's (set by the CoHet learner from the agents'
-    specs); D is the scenario observation's size (:class:`~rllib_cohet.envs.ObsLayout`).
+    ``model_config`` (all set by the builder): ``agent_ids`` (agent-axis order), ``hidden``
+    (:attr:`~rllib_cohet.settings.IntrinsicSettings.dynamics_hidden`), ``obs_layout``
+    (the env's :class:`~rllib_cohet.envs.ObsLayout`; D is its scenario observation's size)
+    and ``loss_dims`` (``None``: the loss over all D dims; ``[start, stop)``: over those).
+    Its observation and action spaces are one agent's (set by the CoHet learner from the
+    agents' specs).
     """
 
     @override(TorchRLModule)
     def setup(self) -> None:
-        cfg = {**DYNAMICS_DEFAULTS, **self.model_config}
-        self.agent_ids = list(cfg["agent_ids"])
-        self.obs_dim = ObsLayout.from_size(self.observation_space.shape[0]).obs_dim
+        self.agent_ids = list(self.model_config["agent_ids"])
+        self.layout = ObsLayout.for_space(self.model_config["obs_layout"],
+                                          self.observation_space)
+        self.obs_dim = self.layout.obs_dim
         self.act_dim = self.action_space.shape[0]
-        hidden = int(cfg["hidden"])
-        dims = cfg["loss_dims"]
+        hidden = int(self.model_config["hidden"])
+        dims = self.model_config["loss_dims"]
         self.loss_dims = slice(None) if dims is None else slice(int(dims[0]), int(dims[1]))
         # Linear(D+A, h) - ReLU - Linear(h, h) - ReLU - Linear(h, D), one per agent
         self.f = torch.nn.ModuleList(

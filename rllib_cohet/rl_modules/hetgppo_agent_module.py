@@ -41,10 +41,6 @@ HETGPPO_DEFAULTS: dict[str, Any] = {
     "z_dim": 64,  # size of z_i, the message an agent broadcasts
     "h_dim": 64,  # size of h_i, the GNN output both decoders read
     "activation": "tanh",  # one of rllib_cohet.nn.ACTIVATIONS
-    "comm_radius": 0.45,  # communication radius of N_i (overridden per scenario in config)
-    # whether the scenario obs starts with the agent's pos, vel (dropped from x_i); checked
-    # on the real scenario when the run is built (rllib_cohet.envs.scenario_probe)
-    "state_prefix": True,
     # "shared": Gamma_i reads the policy's h_i (HetGPPO's default); "separate": the value has
     # its own omega, psi, phi (its own GNN) before Gamma_i (the authors' late scripts).
     "critic": "shared",
@@ -104,10 +100,11 @@ class HetGPPOAgentModule(TorchRLModule, ValueFunctionAPI, InferenceOnlyAPI):
         # RLlib adds its own default keys to model_config; ours are read, the rest ignored
         # (user-given keys are validated where the config is built).
         cfg = {k: self.model_config.get(k, v) for k, v in HETGPPO_DEFAULTS.items()}
-        self.layout = ObsLayout.from_size(
-            self.observation_space.shape[0], state_prefix=bool(cfg["state_prefix"])
-        )
-        self.comm_radius = float(cfg["comm_radius"])
+        # The builder adds the env's observation layout and, with messages, comm_radius.
+        self.layout = ObsLayout.for_space(self.model_config["obs_layout"],
+                                          self.observation_space)
+        self.comm_radius = (float(self.model_config["comm_radius"]) if self.message_passing
+                            else None)
         self.critic_mode = cfg["critic"]
         self.node_velocity = bool(cfg["node_velocity"])
         self.edge_distance = bool(cfg["edge_distance"])

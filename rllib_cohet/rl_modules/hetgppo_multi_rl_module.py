@@ -23,7 +23,6 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModule
 from ray.rllib.utils.annotations import override
 
-from rllib_cohet.envs.vmas_batch import agent_index
 from rllib_cohet.nn import HetGPPOConv, SelfOnlyConv, StackedMLP
 from rllib_cohet.rl_modules.hetgppo_agent_module import HetGPPOAgentModule
 
@@ -39,13 +38,16 @@ class HetGPPOMultiRLModule(MultiRLModule):
     @override(MultiRLModule)
     def setup(self) -> None:
         super().setup()
-        # The agents; other modules (e.g. CoHet's learner-only dynamics models) run alone.
-        self.agent_ids = sorted(
-            (mid for mid, m in self._rl_modules.items() if isinstance(m, HetGPPOAgentModule)),
-            key=agent_index,
-        )
-        if not self.agent_ids:
-            raise ValueError("HetGPPOMultiRLModule needs a HetGPPOAgentModule per agent.")
+        # The agents in agent-axis order (model_config["agent_ids"], the env's); other
+        # modules (e.g. CoHet's learner-only dynamics models) run alone.
+        self.agent_ids = list((self.model_config or {}).get("agent_ids", ()))
+        if not self.agent_ids or not all(
+            isinstance(self._rl_modules.get(aid), HetGPPOAgentModule) for aid in self.agent_ids
+        ):
+            raise ValueError(
+                "HetGPPOMultiRLModule needs model_config['agent_ids'] (the env's agent order), "
+                f"each a HetGPPOAgentModule; got {self.model_config!r} and modules "
+                f"{sorted(self._rl_modules)}.")
         modules = [self._rl_modules[aid] for aid in self.agent_ids]
         shared = {(m.layout, m.comm_radius, m.node_velocity, m.edge_distance) for m in modules}
         if len(shared) != 1:

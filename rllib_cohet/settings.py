@@ -1,0 +1,515 @@
+"""Every setting of a run, once: one frozen dataclass per experiment-file section.
+
+=====================  ===========================  ===========================================
+YAML section           class                        what it holds
+=====================  ===========================  ===========================================
+``environment:``       :class:`EnvSettings`         the VMAS env (``env_config``)
+``policy:``            :class:`PolicySettings`      the policy network and its comm radius
+``intrinsic:``         :class:`IntrinsicSettings`   CoHet's intrinsic reward (cohet_* only)
+``runner:``            :class:`RunnerSettings`      sampling and resources
+``fault_tolerance:``   :class:`FaultToleranceSettings`  restarting crashed EnvRunners
+``config:``            :class:`PPOSettings`         PPO's own keys, RLlib's names
+=====================  ===========================  ===========================================
+
+Each field holds its default, what it accepts (a :class:`Spec`, which gives the error
+message) and where the default comes from ("paper", "reference code": the authors' public
+code, "our choice", "RLlib default"); see ``docs/design.md``. A field without a ``Spec`` is
+filled in by :class:`RunSettings` (e.g. the scenario, CoHet's variant), not read from YAML.
+:meth:`Section.from_mapping` checks one YAML mapping against its class (unknown key: the
+closest valid one; wrong value: what it accepts), so validation and defaults are the same
+table. The learner and connectors read their settings back from the built config with
+:meth:`IntrinsicSettings.from_learner_config`.
+
+Pure Python (no Ray, no torch): experiment files are checked before Ray is imported.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, ClassVar, TypeVar
+
+S = TypeVar("S", bound="Section")
+
+
+class ExperimentError(ValueError):
+    """A user error in an experiment file, a ``--set`` override or a settings argument.
+
+    The message is the whole report: it names the key (``config.lr``, ``intrinsic.beta``),
+    says what is wrong and what to do, and fits on one line. The CLI prints it and exits 2.
+    """
+
+
+# ---------------------------------------------------------------- what a value accepts
+
+
+@dataclass(frozen=True)
+class Spec:
+    """What one key accepts.
+
+    Attributes:
+        kind: The accepted values in words, for error messages ("a number > 0").
+        accepts: Whether a (parsed YAML) value is acceptable.
+    """
+
+    kind: str
+    accepts: Callable[[Any], bool]
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and not math.isnan(v)
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def number(lo: float | None = None, *, open_lo: bool = False, hi: float | None = None) -> Spec:
+    """A number (int or float), optionally bounded: ``[lo, hi]`` or ``(lo, hi]``."""
+    words = "a number"
+    if lo is not None:
+        words += f" {'>' if open_lo else '>='} {lo:g}"
+    if hi is not None:
+        words += f"{' and' if lo is not None else ''} <= {hi:g}"
+
+    def accepts(v: Any) -> bool:
+        if not _is_number(v):
+            return False
+        if lo is not None and (v <= lo if open_lo else v < lo):
+            return False
+        return hi is None or v <= hi
+
+    return Spec(words, accepts)
+
+
+def integer(lo: int) -> Spec:
+    """An int ``>= lo``."""
+    return Spec(f"an integer >= {lo}", lambda v: _is_int(v) and v >= lo)
+
+
+def optional(spec: Spec) -> Spec:
+    """``spec`` or null."""
+    return Spec(f"{spec.kind} or null", lambda v: v is None or spec.accepts(v))
+
+
+def choice(*values: str) -> Spec:
+    """One of ``values``."""
+    return Spec(f"one of {list(values)}", lambda v: v in values)
+
+
+def _is_schedule(v: Any) -> bool:
+    return (
+        isinstance(v, list)
+        and len(v) > 0
+        and all(
+            isinstance(p, list) and len(p) == 2 and _is_int(p[0]) and _is_number(p[1])
+            for p in v
+        )
+    )
+
+
+def number_or_schedule(base: Spec) -> Spec:
+    """``base``, or an RLlib schedule ``[[timestep, value], ...]`` (starting at timestep 0)."""
+    return Spec(
+        f"{base.kind} or a schedule [[timestep, value], ...]",
+        lambda v: base.accepts(v) or (_is_schedule(v) and v[0][0] == 0),
+    )
+
+
+BOOL = Spec("true or false", lambda v: isinstance(v, bool))
+TEXT = Spec("a string", lambda v: isinstance(v, str) and v != "")
+MAPPING = Spec("a mapping", lambda v: isinstance(v, dict))
+PROBABILITY = number(0, hi=1)
+
+
+def check_keys(
+    block: Mapping[str, Any],
+    specs: Mapping[str, Spec],
+    prefix: str,
+    legacy: Mapping[str, str] | None = None,
+    managed: Mapping[str, str] | None = None,
+    *,
+    also_valid: tuple[str, ...] = (),
+    legacy_what: str = "an old-API-stack key that RLlib's new stack ignores",
+) -> None:
+    """Checks every key of ``block`` against ``specs`` (names in messages: ``prefix + key``).
+
+    Args:
+        block: The mapping to check.
+        specs: Its valid keys and what each accepts.
+        prefix: The block's name in messages (``"config."``; ``""`` for the experiment).
+        legacy: Old keys -> their replacement ("... is {legacy_what}; use ...").
+        managed: Keys set elsewhere here -> why ("... is not set here: ...").
+        also_valid: Further names to suggest for a typo (aliases, ``base``).
+        legacy_what: How ``legacy`` keys are described.
+
+    Raises:
+        ExperimentError: The first bad key or value, with the fix.
+    """
+    for key, value in block.items():
+        if not isinstance(key, str):
+            raise ExperimentError(f"{prefix}{key!r}: keys must be strings")
+        if key not in specs:
+            if legacy and key in legacy:
+                raise ExperimentError(f"{prefix}{key} is {legacy_what}; use {legacy[key]}")
+            if managed and key in managed:
+                raise ExperimentError(f"{prefix}{key} is not set here: {managed[key]}")
+            valid = [*specs, *also_valid]
+            match = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
+            hint = f"did you mean {prefix}{match[0]}?" if match else f"valid keys: {sorted(valid)}"
+            where = f"in {prefix.rstrip('.')}" if prefix else "in the experiment"
+            raise ExperimentError(f"unknown key {prefix}{key} {where}; {hint}")
+        spec = specs[key]
+        if not spec.accepts(value):
+            raise ExperimentError(
+                f"{prefix}{key} must be {spec.kind}, got {value!r} ({type(value).__name__})"
+            )
+
+
+# ---------------------------------------------------------------- sections
+
+
+def setting(default: Any, accepts: Spec, source: str, *, factory: bool = False) -> Any:
+    """A settable field: its default, what it accepts, where the default comes from.
+
+    Args:
+        default: The default value (with ``factory``: a zero-argument callable making it).
+        accepts: The values a file or a caller may give.
+        source: Where the default comes from, in a few words.
+        factory: ``default`` is a factory (mutable defaults such as ``dict``).
+    """
+    metadata = {"accepts": accepts, "source": source}
+    if factory:
+        return field(default_factory=default, metadata=metadata)
+    return field(default=default, metadata=metadata)
+
+
+class Section:
+    """Base of every settings dataclass: the YAML section name and the key check."""
+
+    #: The section's name in an experiment file.
+    SECTION: ClassVar[str] = ""
+
+    @classmethod
+    def specs(cls) -> dict[str, Spec]:
+        """The keys a file may set in this section -> what each accepts."""
+        return {f.name: f.metadata["accepts"] for f in dataclasses.fields(cls)
+                if "accepts" in f.metadata}
+
+    @classmethod
+    def defaults(cls) -> dict[str, Any]:
+        """Every settable key -> its default."""
+        out = {}
+        for f in dataclasses.fields(cls):
+            if "accepts" in f.metadata:
+                out[f.name] = (f.default if f.default is not dataclasses.MISSING
+                               else f.default_factory())
+        return out
+
+    @classmethod
+    def from_mapping(cls: type[S], data: Mapping[str, Any] | None, **derived: Any) -> S:
+        """The section from one YAML mapping (checked), plus the fields set by the builder.
+
+        Raises:
+            ExperimentError: An unknown key (with the closest valid one) or a bad value.
+        """
+        data = dict(data or {})
+        check_keys(data, cls.specs(), f"{cls.SECTION}.")
+        return cls(**data, **derived)
+
+    def given(self) -> dict[str, Any]:
+        """The settable fields that differ from their defaults."""
+        defaults = self.defaults()
+        return {k: getattr(self, k) for k in defaults if getattr(self, k) != defaults[k]}
+
+    def _require(self, ok: bool, key: str, what: str) -> None:
+        if not ok:
+            raise ExperimentError(
+                f"{self.SECTION}.{key} must be {what}, got {getattr(self, key)!r}"
+            )
+
+
+@dataclass(frozen=True)
+class EnvSettings(Section):
+    """The VMAS env: the ``env_config`` of our RLlib env (``VmasConfig`` is this class).
+
+    ``scenario`` comes from the experiment's ``env:``; ``seed`` (the first reset's) defaults
+    to RLlib's ``config.debugging(seed=...)``, offset per EnvRunner.
+    """
+
+    SECTION: ClassVar[str] = "environment"
+
+    scenario_kwargs: dict[str, Any] = setting(
+        dict, MAPPING, "VMAS's own defaults; the scenario's make_world reads them", factory=True)
+    heterogeneity: Any = setting(
+        "preset",
+        Spec("'preset', 'none' or a mapping {trait: value(s)}",
+             lambda v: v in ("preset", "none") or isinstance(v, dict)),
+        "our choice: the paper's heterogeneity per scenario (envs/heterogeneity.py)")
+    max_steps: int = setting(200, integer(1), "paper: episodes of 200 steps")
+    device: str = setting("cpu", TEXT, "our choice: VMAS on the CPU (torch device name)")
+    scenario: str = "navigation"
+    seed: int | None = None
+
+    @classmethod
+    def from_env_config(cls, env_config: Mapping[str, Any]) -> EnvSettings:
+        """The settings from an RLlib ``env_config`` dict (every field may be given)."""
+        valid = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(env_config) - set(valid))
+        if unknown:
+            raise ExperimentError(f"Unknown env_config keys {unknown}; valid keys: {sorted(valid)}.")
+        settings = cls(**env_config)
+        settings._require(integer(1).accepts(settings.max_steps), "max_steps",
+                          "a positive int")
+        return settings
+
+    def env_config(self) -> dict[str, Any]:
+        """The ``env_config`` dict: the scenario and what differs from the defaults."""
+        return {"scenario": self.scenario, **self.given()}
+
+
+#: Communication radius of the GNN (and of CoHet's neighbourhoods) per scenario. Our choice:
+#: the paper gives none. VMAS worlds span about [-1, 1]^2; joint_passage's two agents are
+#: linked by a 0.5 rod, so a radius above that keeps them always in contact.
+DEFAULT_COMM_RADIUS: dict[str, float] = {"joint_passage": 0.6}
+#: The radius of every scenario not in :data:`DEFAULT_COMM_RADIUS` (our choice).
+COMM_RADIUS = 0.45
+
+
+@dataclass(frozen=True)
+class PolicySettings(Section):
+    """The policy network every agent runs (its own parameters: one module per agent).
+
+    ``model_config`` keys belong to the chosen module and are checked against its own
+    defaults where the config is built (HetGPPO: ``HETGPPO_DEFAULTS``; IPPO: RLlib's
+    ``DefaultModelConfig``).
+    """
+
+    SECTION: ClassVar[str] = "policy"
+
+    name: str | None = setting(
+        None, optional(TEXT),
+        "our choice: 'hetgppo' under a CoHet variant, else the variant itself")
+    comm_radius: float | None = setting(
+        None, optional(number(0, open_lo=True)),
+        "our choice: DEFAULT_COMM_RADIUS per scenario (the paper gives none); "
+        "also CoHet's neighbourhood radius")
+    model_config: dict[str, Any] = setting(
+        dict, MAPPING, "the module's own defaults", factory=True)
+
+    def radius(self, scenario: str) -> float:
+        """The communication radius for ``scenario`` (the given one, else our default)."""
+        if self.comm_radius is not None:
+            return float(self.comm_radius)
+        return DEFAULT_COMM_RADIUS.get(scenario, COMM_RADIUS)
+
+
+#: CoHet variant name -> its intrinsic reward (``variant`` of
+#: :func:`rllib_cohet.intrinsic.intrinsic_reward`): CoHet_team (Eq. 6) or CoHet_self.
+INTRINSIC_VARIANTS: dict[str, str] = {"cohet_team": "team", "cohet_self": "self"}
+
+
+@dataclass(frozen=True)
+class IntrinsicSettings(Section):
+    """CoHet's intrinsic reward r_int and its dynamics models (the cohet_* variants only).
+
+    The learner stores these as ``config.learner_config_dict["cohet"]`` (a plain dict, so
+    Tune can search a field, e.g. ``beta``); every consumer reads them back through
+    :meth:`from_learner_config`.
+    """
+
+    SECTION: ClassVar[str] = "intrinsic"
+    #: Key under ``learner_config_dict``.
+    LEARNER_KEY: ClassVar[str] = "cohet"
+
+    beta: float = setting(
+        0.05, number(0),
+        "our choice: untrained dynamics models give r_int of about -0.3 to -1.5 per step, "
+        "so beta * r_int starts near navigation's shaped reward (the paper gives none)")
+    error: str = setting("l2", choice("l2", "mse"), "paper: L2 norm (the reference code: MSE)")
+    dynamics_lr: float = setting(1e-3, number(0, open_lo=True), "reference code")
+    dynamics_hidden: int = setting(128, integer(1), "reference code")
+    dynamics_epochs: int | None = setting(
+        1, optional(integer(1)),
+        "our choice: one pass per update (null: PPO's num_epochs, about 20% slower at 4 "
+        "agents); the paper says only 'continually trained'")
+    variant: str = "team"
+    comm_radius: float = COMM_RADIUS
+
+    @classmethod
+    def from_learner_config(cls, config: Any) -> IntrinsicSettings:
+        """The settings a built config carries (``config.learner_config_dict["cohet"]``)."""
+        return cls(**config.learner_config_dict[cls.LEARNER_KEY])
+
+    def learner_config(self) -> dict[str, Any]:
+        """The ``learner_config_dict`` entry (every field)."""
+        return {self.LEARNER_KEY: dataclasses.asdict(self)}
+
+
+@dataclass(frozen=True)
+class RunnerSettings(Section):
+    """Sampling and resources (RLlib's names)."""
+
+    SECTION: ClassVar[str] = "runner"
+
+    env_runner: str = setting(
+        "batched", choice("batched", "stock"),
+        "our choice: VmasEnvRunner (one joint forward per step); 'stock': RLlib's runner")
+    num_env_runners: int = setting(0, integer(0), "our choice: sample in the driver")
+    num_envs_per_env_runner: int = setting(60, integer(1), "our choice: 60 VMAS sub-envs")
+    num_gpus_per_learner: float = setting(0, number(0), "RLlib default")
+    seed: int | None = setting(None, optional(integer(0)), "RLlib default (unseeded)")
+
+
+@dataclass(frozen=True)
+class FaultToleranceSettings(Section):
+    """Restarting crashed remote EnvRunners (``PPOConfig.fault_tolerance``).
+
+    A crashed runner is recreated and gets the current weights (its state is only its
+    module's weights and its env).
+    """
+
+    SECTION: ClassVar[str] = "fault_tolerance"
+
+    restart_failed_env_runners: bool = setting(True, BOOL, "RLlib default")
+    ignore_env_runner_failures: bool = setting(False, BOOL, "RLlib default")
+    max_num_env_runner_restarts: int = setting(1000, integer(0), "RLlib default")
+    delay_between_env_runner_restarts_s: float = setting(
+        5.0, number(0), "our choice (RLlib: 60 s): a runner restarts in seconds")
+
+
+#: Marks a PPO key whose default is RLlib's own (not passed to ``PPOConfig.training``).
+RLLIB_DEFAULT: Any = None
+
+
+@dataclass(frozen=True)
+class PPOSettings(Section):
+    """PPO's keys (``PPOConfig.training`` arguments, RLlib's names), in ``config:``.
+
+    The batch sizes default to a laptop-sized run; the paper used 60000 env steps per
+    iteration (``train_batch_size_per_learner``), minibatch 4096 and 40-45 epochs.
+    """
+
+    SECTION: ClassVar[str] = "config"
+
+    gamma: float = setting(0.99, PROBABILITY, "reference code")
+    lambda_: float = setting(0.9, PROBABILITY, "reference code")
+    clip_param: float = setting(0.2, number(0, open_lo=True), "reference code")
+    lr: Any = setting(5e-5, number_or_schedule(number(0, open_lo=True)), "reference code")
+    vf_clip_param: float = setting(
+        math.inf, number(0, open_lo=True), "our choice: VMAS returns are not normalised")
+    use_kl_loss: bool = setting(False, BOOL, "reference code (plain clipped PPO)")
+    entropy_coeff: Any = setting(0.0, number_or_schedule(number(0)), "RLlib default")
+    train_batch_size_per_learner: int = setting(6000, integer(1), "our choice (laptop)")
+    minibatch_size: int = setting(1000, integer(1), "our choice (laptop)")
+    num_epochs: int = setting(10, integer(1), "our choice (laptop)")
+    vf_loss_coeff: float = setting(RLLIB_DEFAULT, number(0), "RLlib default")
+    kl_coeff: float = setting(RLLIB_DEFAULT, number(0), "RLlib default")
+    kl_target: float = setting(RLLIB_DEFAULT, number(0, open_lo=True), "RLlib default")
+    use_critic: bool = setting(RLLIB_DEFAULT, BOOL, "RLlib default")
+    use_gae: bool = setting(RLLIB_DEFAULT, BOOL, "RLlib default")
+    grad_clip: float | None = setting(
+        RLLIB_DEFAULT, optional(number(0, open_lo=True)), "RLlib default")
+    grad_clip_by: str = setting(
+        RLLIB_DEFAULT, choice("value", "norm", "global_norm"), "RLlib default")
+    shuffle_batch_per_epoch: bool = setting(RLLIB_DEFAULT, BOOL, "RLlib default")
+
+    def training(self) -> dict[str, Any]:
+        """``PPOConfig.training`` arguments: every key not left to RLlib's default."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if v is not RLLIB_DEFAULT}
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """Every setting of one run: the scenario, the variant and one object per section.
+
+    Build it with :meth:`create`, which resolves what the sections leave open (the policy
+    under a CoHet variant, the communication radius, CoHet's variant) and checks the
+    combinations; :func:`rllib_cohet.config.build_ppo_config` turns it into a
+    ``PPOConfig``.
+
+    Attributes:
+        scenario: The VMAS scenario.
+        variant: A policy ("hetgppo", "ippo") or a CoHet variant ("cohet_team",
+            "cohet_self") on top of ``policy.name``.
+        environment, policy, intrinsic, runner, fault_tolerance, ppo: The sections
+            (``intrinsic`` is ``None`` without an intrinsic reward).
+    """
+
+    scenario: str
+    variant: str
+    environment: EnvSettings
+    policy: PolicySettings
+    intrinsic: IntrinsicSettings | None
+    runner: RunnerSettings
+    fault_tolerance: FaultToleranceSettings
+    ppo: PPOSettings
+
+    #: Section classes by the keyword :meth:`create` takes them under.
+    SECTIONS: ClassVar[dict[str, type[Section]]] = {
+        "environment": EnvSettings, "policy": PolicySettings, "intrinsic": IntrinsicSettings,
+        "runner": RunnerSettings, "fault_tolerance": FaultToleranceSettings,
+        "ppo": PPOSettings,
+    }
+
+    @classmethod
+    def create(cls, scenario: str, variant: str = "hetgppo",
+               **sections: Mapping[str, Any] | None) -> RunSettings:
+        """The run's settings from one mapping per section (keywords: :data:`SECTIONS`).
+
+        Raises:
+            ExperimentError: A bad key or value, or a setting the variant does not use.
+        """
+        unknown = sorted(set(sections) - set(cls.SECTIONS))
+        if unknown:
+            raise ExperimentError(f"unknown settings sections {unknown}; "
+                                  f"valid: {sorted(cls.SECTIONS)}")
+        given = {name: dict(sections.get(name) or {}) for name in cls.SECTIONS}
+        policy = PolicySettings.from_mapping(given["policy"])
+        intrinsic = None
+        if variant in INTRINSIC_VARIANTS:
+            policy = dataclasses.replace(policy, name=policy.name or "hetgppo")
+            intrinsic = IntrinsicSettings.from_mapping(
+                given["intrinsic"], variant=INTRINSIC_VARIANTS[variant],
+                comm_radius=policy.radius(scenario))
+        else:
+            if given["intrinsic"]:
+                raise ExperimentError(
+                    f"intrinsic.{next(iter(given['intrinsic']))} only applies to the CoHet "
+                    f"variants {list(INTRINSIC_VARIANTS)}, not to variant {variant!r}; "
+                    f"remove it")
+            if policy.name not in (None, variant):
+                raise ExperimentError(f"policy.name {policy.name!r}: variant {variant!r} is a "
+                                      f"policy itself; remove policy.name")
+            policy = dataclasses.replace(policy, name=variant)
+        return cls(
+            scenario=scenario, variant=variant,
+            environment=EnvSettings.from_mapping(given["environment"], scenario=scenario),
+            policy=policy, intrinsic=intrinsic,
+            runner=RunnerSettings.from_mapping(given["runner"]),
+            fault_tolerance=FaultToleranceSettings.from_mapping(given["fault_tolerance"]),
+            ppo=PPOSettings.from_mapping(given["ppo"]),
+        )
+
+    @classmethod
+    def from_keywords(cls, scenario: str, variant: str = "hetgppo",
+                      **settings: Any) -> RunSettings:
+        """:meth:`create` from flat keywords: each names a field of exactly one section.
+
+        ``policy=`` is ``policy.name``. E.g. ``from_keywords("navigation", "cohet_team",
+        beta=0.1, max_steps=50, seed=0, lr=1e-4)``.
+        """
+        owner = {key: name for name, section in cls.SECTIONS.items()
+                 for key in section.specs()}
+        owner["policy"] = "policy"
+        sections: dict[str, dict[str, Any]] = {}
+        for key, value in settings.items():
+            if key not in owner:
+                match = difflib.get_close_matches(key, list(owner), n=1)
+                hint = f"did you mean {match[0]!r}?" if match else f"valid: {sorted(owner)}"
+                raise ExperimentError(f"unknown setting {key!r}; {hint}")
+            sections.setdefault(owner[key], {})["name" if key == "policy" else key] = value
+        return cls.create(scenario, variant, **sections)
