@@ -1,8 +1,7 @@
 # VMAS flocking: agents flock around a landmark among random obstacles; collisions are penalised.
 # CoHet_team: r_int = misalignment with the neighbours' predictions (Eqs. 3-6), on HetGPPO.
-# Everything else is shared: base/defaults.yaml and the defaults in rllib_cohet/config.py.
+# Everything else is shared: base/defaults.yaml and the defaults in rllib_cohet/settings.py.
 flocking_team:
   base: base/defaults.yaml
   env: flocking
-  cohet:
-    variant: cohet_team
+  variant: cohet_team

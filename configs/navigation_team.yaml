@@ -1,8 +1,7 @@
 # VMAS navigation: each agent must reach the landmark of its own colour.
 # CoHet_team: r_int = misalignment with the neighbours' predictions (Eqs. 3-6), on HetGPPO.
-# Everything else is shared: base/defaults.yaml and the defaults in rllib_cohet/config.py.
+# Everything else is shared: base/defaults.yaml and the defaults in rllib_cohet/settings.py.
 navigation_team:
   base: base/defaults.yaml
   env: navigation
-  cohet:
-    variant: cohet_team
+  variant: cohet_team

@@ -1,8 +1,7 @@
 # MPE simple spread: agents cover distinct landmarks and avoid collisions.
 # CoHet_self: r_int = error of the agent's own dynamics model (Eq. 6 with j = i), on HetGPPO.
-# Everything else is shared: base/defaults.yaml and the defaults in rllib_cohet/config.py.
+# Everything else is shared: base/defaults.yaml and the defaults in rllib_cohet/settings.py.
 simple_spread_self:
   base: base/defaults.yaml
   env: mpe/simple_spread
-  cohet:
-    variant: cohet_self
+  variant: cohet_self

@@ -6,16 +6,19 @@ smoke:
   env: navigation
   stop:
     training_iteration: 2
+  variant: cohet_team
   config:
     train_batch_size_per_learner: 200
     minibatch_size: 200
     num_epochs: 1
+  runner:
     num_envs_per_env_runner: 4
-  cohet:
-    variant: cohet_team
+  environment:
     max_steps: 50            # shorter than the paper's 200: episodes end within an iteration
-    dynamics_hidden: 32
+  policy:
     model_config:
       hidden: [32]
       z_dim: 16
       h_dim: 16
+  intrinsic:
+    dynamics_hidden: 32

@@ -2,7 +2,8 @@
 
 Used by ``tune_experiments/beta_search.py``. The search starts from one experiment YAML (a
 CoHet variant), so every trial is exactly what ``rllib train`` would run, except for
-``learner_config_dict["cohet"]["beta"]`` (a ``tune.grid_search``) and ``seed`` (a grid over
+``intrinsic.beta`` (a ``tune.grid_search`` in the learner's
+:class:`~rllib_cohet.settings.IntrinsicSettings`) and ``seed`` (a grid over
 ``seed .. seed + seeds - 1``). An optional ASHA scheduler stops weak trials early on the
 extrinsic team return. At the end :func:`results_table` gives one row per trial and
 :func:`write_csv` / :func:`plot_return_vs_beta` write ``beta_search.csv`` and
@@ -12,6 +13,7 @@ extrinsic team return. At the end :func:`results_table` gives one row per trial 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import statistics
 from collections import defaultdict
@@ -21,6 +23,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from rllib_cohet.experiment import Experiment, ExperimentError
+from rllib_cohet.settings import IntrinsicSettings
 from rllib_cohet.runs import (
     AGENT_RETURN,
     INTRINSIC_REWARD,
@@ -80,18 +83,16 @@ def param_space(config: PPOConfig, exp: Experiment, betas: Sequence[float],
     from ray import tune
 
     space = config.to_dict()
-    cohet = (space.get("learner_config_dict") or {}).get("cohet")
-    if cohet is None:
+    intrinsic = exp.settings.intrinsic
+    if intrinsic is None:
         raise ExperimentError(
             f"{exp.source}: variant {exp.variant or 'hetgppo'!r} has no intrinsic reward, so no "
             f"beta to search; use a cohet_team or cohet_self config "
             f"(e.g. configs/sampling_team.yaml)"
         )
-    space["learner_config_dict"] = {
-        **space["learner_config_dict"],
-        "cohet": {**cohet, "beta": tune.grid_search(list(betas))},
-    }
-    seed = exp.config.get("seed") or 0
+    searched = dataclasses.replace(intrinsic, beta=tune.grid_search(list(betas)))
+    space["learner_config_dict"] = {**space["learner_config_dict"], **searched.learner_config()}
+    seed = exp.settings.runner.seed or 0
     space["seed"] = tune.grid_search([seed + k for k in range(seeds)]) if seeds > 1 else seed
     return space
 
@@ -161,7 +162,7 @@ def results_table(grid: ResultGrid) -> list[BetaResult]:
     rows = []
     for result in grid:
         run = run_from_result(result)
-        beta = result.config["learner_config_dict"]["cohet"]["beta"]
+        beta = IntrinsicSettings.from_learner_config(result.config).beta
         rows.append(BetaResult(
             beta=float(beta), seed=run.seed, iterations=run.iterations,
             team_return=run.final(TEAM_RETURN), agent_return=run.final(AGENT_RETURN),
@@ -215,6 +216,7 @@ def plot_return_vs_beta(rows: Sequence[BetaResult], path: str | Path, title: str
         ax.set_xscale("symlog", linthresh=positive[0])
     ax.set_xlabel("beta (weight of the intrinsic reward)")
     ax.set_ylabel("final extrinsic team return")
+    ax.ticklabel_format(axis="y", style="plain", useOffset=False)  # values, not -1.269 + 1e-4
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")

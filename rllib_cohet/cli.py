@@ -130,7 +130,7 @@ def _train(args: argparse.Namespace, prog: str) -> int:
     if args.resume and changes:
         print(f"{prog}: note: --resume continues {exp_dir} with the settings it was "
               f"started with; {', '.join(changes)} given now are not applied", file=sys.stderr)
-    needed = 1 + exp.config.get("num_env_runners", 0)
+    needed = 1 + exp.settings.runner.num_env_runners
     started = init_ray(args.ray_address, max(needed, args.num_cpus or os.cpu_count() or 1))
     try:
         grid = run_experiment(

@@ -341,8 +341,15 @@ class IntrinsicSettings(Section):
 
     @classmethod
     def from_learner_config(cls, config: Any) -> IntrinsicSettings:
-        """The settings a built config carries (``config.learner_config_dict["cohet"]``)."""
-        return cls(**config.learner_config_dict[cls.LEARNER_KEY])
+        """The settings a built config carries (``learner_config_dict["cohet"]``).
+
+        Args:
+            config: An ``AlgorithmConfig``, or one as a dict (``to_dict()``, a Tune trial's
+                ``result.config``).
+        """
+        lcd = (config["learner_config_dict"] if isinstance(config, Mapping)
+               else config.learner_config_dict)
+        return cls(**lcd[cls.LEARNER_KEY])
 
     def learner_config(self) -> dict[str, Any]:
         """The ``learner_config_dict`` entry (every field)."""

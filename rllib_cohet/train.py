@@ -22,7 +22,8 @@ if TYPE_CHECKING:
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.tune import ResultGrid
 
-#: Threads per process for everything Ray starts (DESIGN.md: oversubscription on 2 cores).
+#: Threads per process for everything Ray starts (docs/design.md: torch's default of one
+#: thread per core oversubscribes a small machine once several processes run).
 THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 
 
@@ -133,7 +134,7 @@ def param_space(config: PPOConfig, exp: Experiment, num_samples: int) -> dict[st
     meant to repeat it over seeds (the paper: 4 seeds), so a configured seed becomes a grid.
     """
     space = config.to_dict()
-    seed = exp.config.get("seed")
+    seed = exp.settings.runner.seed
     if num_samples > 1 and seed is not None:
         space["seed"] = tune.grid_search([seed + k for k in range(num_samples)])
     return space
@@ -183,7 +184,7 @@ def run_experiment(
         tuner = tune.Tuner.restore(str(exp_dir), trainable="PPO", resume_errored=True)
     else:
         space = param_space(config, exp, num_samples)
-        seeded = num_samples > 1 and exp.config.get("seed") is not None
+        seeded = num_samples > 1 and exp.settings.runner.seed is not None
         tuner = tune.Tuner(
             "PPO",
             param_space=space,
