@@ -30,9 +30,9 @@ def run_one(variant: str, seed: int, iterations: int, beta: float, scenario: str
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
     config = build_ppo_config(
         scenario, variant, num_envs_per_env_runner=60, seed=seed,
-        training={"train_batch_size_per_learner": 6000, "minibatch_size": 1000,
+        **{"train_batch_size_per_learner": 6000, "minibatch_size": 1000,
                   "num_epochs": 10, "lr": 3e-4},
-        **({"cohet": {"beta": beta}} if variant != "hetgppo" else {}),
+        **({"beta": beta} if variant != "hetgppo" else {}),
     )
     algo = config.build_algo()
     returns = []

@@ -36,8 +36,8 @@ CLOCK = [CLOCKS["cpu"]]
 
 def _algo(variant: str, n_agents: int):
     return build_ppo_config(
-        "navigation", variant, env_config={"scenario_kwargs": {"n_agents": n_agents}},
-        num_envs_per_env_runner=60, seed=0, training=TRAINING,
+        "navigation", variant, **{"scenario_kwargs": {"n_agents": n_agents}},
+        num_envs_per_env_runner=60, seed=0, **TRAINING,
     ).build_algo()
 
 

@@ -2,7 +2,7 @@
 
     OMP_NUM_THREADS=1 python benchmarks/gpu_check.py [--variant hetgppo] [--num-envs 4096]
 
-Samples with VMAS on the GPU (``vmas_device="cuda"``, the EnvRunner's module stays on the
+Samples with VMAS on the GPU (``device="cuda"``, the EnvRunner's module stays on the
 CPU unless ``--module-on-gpu``), trains on the GPU (``num_gpus_per_learner=1``), and prints
 per iteration the env steps/s of sampling and the seconds of the learner update. Exits with a
 clear message where no CUDA device is visible.
@@ -34,8 +34,8 @@ def main() -> None:
     ray.init(num_cpus=4, num_gpus=1, include_dashboard=False, log_to_driver=False)
     config = build_ppo_config(
         args.scenario, args.variant, num_envs_per_env_runner=args.num_envs,
-        vmas_device="cuda", num_gpus_per_learner=1,
-        training={"train_batch_size_per_learner": args.num_envs * 100,
+        device="cuda", num_gpus_per_learner=1,
+        **{"train_batch_size_per_learner": args.num_envs * 100,
                   "minibatch_size": 8192, "num_epochs": 5},
         seed=0,
     )

@@ -81,8 +81,8 @@ def measure(variant: str, iterations: int, setting: dict[str, Any]) -> dict[str,
 
     n = setting["n_agents"]
     config = build_ppo_config(
-        "navigation", variant, env_config={"scenario_kwargs": {"n_agents": n}},
-        num_envs_per_env_runner=setting["num_envs"], training=setting["training"], seed=0,
+        "navigation", variant, **{"scenario_kwargs": {"n_agents": n}},
+        num_envs_per_env_runner=setting["num_envs"], **setting["training"], seed=0,
     )
     algo = config.build_algo()
     algo.train()  # warm-up

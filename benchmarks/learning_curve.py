@@ -32,9 +32,9 @@ def main() -> None:
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     config = build_ppo_config(
         args.scenario, args.variant,
-        env_config={"scenario_kwargs": {"n_agents": args.n_agents}},
+        **{"scenario_kwargs": {"n_agents": args.n_agents}},
         num_envs_per_env_runner=60,
-        training={"train_batch_size_per_learner": 6000, "minibatch_size": 1000,
+        **{"train_batch_size_per_learner": 6000, "minibatch_size": 1000,
                   "num_epochs": 10, "lr": args.lr},
         seed=args.seed,
     )

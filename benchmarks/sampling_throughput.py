@@ -71,7 +71,7 @@ def bare_loop(num_envs: int, steps: int) -> float:
 
 def rllib_path(kind: str, num_envs: int, steps: int) -> float:
     config = build_ppo_config(  # "ippo_mlp": RLlib's default PPO module, as in the bare loop
-        ENV["scenario"], "ippo_mlp", env_config={"max_steps": ENV["max_steps"]}, env_runner=kind,
+        ENV["scenario"], "ippo_mlp", **{"max_steps": ENV["max_steps"]}, env_runner=kind,
         num_envs_per_env_runner=num_envs, seed=0,
     )
     runner = config.env_runner_cls(config=config)

@@ -72,8 +72,8 @@ def time_ours(
     iterations, the warm-up included). Ray must be initialised.
     """
     config = build_ppo_config(
-        "navigation", variant, env_config={"scenario_kwargs": {"n_agents": n_agents}},
-        num_envs_per_env_runner=num_envs, training=training or SETTING, seed=0,
+        "navigation", variant, **{"scenario_kwargs": {"n_agents": n_agents}},
+        num_envs_per_env_runner=num_envs, **training or SETTING, seed=0,
         model_config=model_config or {},
     )
     algo = config.build_algo()

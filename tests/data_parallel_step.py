@@ -35,8 +35,8 @@ def main(rank: int, world: int, port: int, out: str) -> None:
                                 world_size=world)
     env_config = {"scenario_kwargs": {"n_agents": N_AGENTS}}
     config = build_ppo_config(
-        "navigation", env_config=env_config, num_learners=world if world > 1 else 0, seed=7,
-        training={"train_batch_size_per_learner": R * (3 - world), "num_epochs": 1,
+        "navigation", **env_config, num_learners=world if world > 1 else 0, seed=7,
+        **{"train_batch_size_per_learner": R * (3 - world), "num_epochs": 1,
                   "minibatch_size": R * (3 - world), "shuffle_batch_per_epoch": False,
                   "grad_clip": 0.5})
     vmas = VmasBatch(VmasConfig.from_dict({"scenario": "navigation", **env_config}), 1)

@@ -17,10 +17,10 @@ ENV = {"max_steps": 10}
 
 
 def _algo(variant, policy=None, scenario="navigation", **cohet):
-    kwargs = {"policy": policy, "cohet": cohet} if variant.startswith("cohet") else {}
+    kwargs = {"policy": policy, **cohet} if variant.startswith("cohet") else {}
     return build_ppo_config(
-        scenario, variant, env_config=ENV, num_envs_per_env_runner=30,
-        training=SMALL, seed=0, **kwargs,
+        scenario, variant, **ENV, num_envs_per_env_runner=30,
+        **SMALL, seed=0, **kwargs,
     ).build_algo()
 
 
@@ -112,8 +112,8 @@ def test_one_agent_team_has_no_neighbours_so_no_intrinsic_reward(ray_session):
     r_int = {}
     for variant in ("cohet_team", "cohet_self"):
         algo = build_ppo_config(
-            "navigation", variant, env_config={**ENV, "scenario_kwargs": {"n_agents": 1}},
-            num_envs_per_env_runner=30, training=SMALL, seed=0,
+            "navigation", variant, **{**ENV, "scenario_kwargs": {"n_agents": 1}},
+            num_envs_per_env_runner=30, **SMALL, seed=0,
         ).build_algo()
         result = algo.train()
         algo.stop()
@@ -124,19 +124,19 @@ def test_one_agent_team_has_no_neighbours_so_no_intrinsic_reward(ray_session):
 
 
 def test_bad_cohet_settings_are_clear_errors():
-    with pytest.raises(ValueError, match="beta must be >= 0"):
-        build_ppo_config("navigation", "cohet_team", cohet={"beta": -1})
-    with pytest.raises(ValueError, match=r"Unknown cohet settings \['bta'\]"):
-        build_ppo_config("navigation", "cohet_team", cohet={"bta": 1})
-    with pytest.raises(ValueError, match="need a CoHet variant"):
-        build_ppo_config("navigation", "hetgppo", cohet={"beta": 1})
+    with pytest.raises(ValueError, match="intrinsic.beta must be a number >= 0, got -1"):
+        build_ppo_config("navigation", "cohet_team", beta=-1)
+    with pytest.raises(ValueError, match="unknown setting 'bta'; did you mean 'beta'"):
+        build_ppo_config("navigation", "cohet_team", bta=1)
+    with pytest.raises(ValueError, match="intrinsic.beta only applies to the CoHet variants"):
+        build_ppo_config("navigation", "hetgppo", beta=1)
 
 
 @pytest.mark.parametrize(("dynamics_epochs", "passes"), [(1, 1), (None, 3)])
 def test_dynamics_models_train_for_dynamics_epochs_passes(ray_session, dynamics_epochs, passes):
     algo = build_ppo_config(
-        "navigation", "cohet_team", env_config=ENV, num_envs_per_env_runner=30,
-        training={**SMALL, "num_epochs": 3}, seed=0, cohet={"dynamics_epochs": dynamics_epochs},
+        "navigation", "cohet_team", **ENV, num_envs_per_env_runner=30,
+        **{**SMALL, "num_epochs": 3}, seed=0, dynamics_epochs=dynamics_epochs,
     ).build_algo()
     learner = algo.learner_group._learner
     rows = {"dynamics": 0, "policy": 0}

@@ -38,6 +38,10 @@ def test_every_scenario_and_variant_has_a_config():
                                   Path("smoke.yaml")}  # no experiment file goes untested
 
 
+def scenario_of(path: Path) -> str:
+    return SCENARIO_OF_FILE[path.stem.rsplit("_", 1)[0]]
+
+
 @pytest.mark.parametrize("path", EXPERIMENT_FILES, ids=lambda p: p.stem)
 def test_config_builds_what_its_name_says(path: Path):
     from ray.rllib.algorithms.ppo.torch.default_ppo_torch_rl_module import (
@@ -45,9 +49,11 @@ def test_config_builds_what_its_name_says(path: Path):
     )
     from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
 
-    from rllib_cohet.config import COHET_DEFAULTS, DEFAULT_COMM_RADIUS, PPO_DEFAULTS
     from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
     from rllib_cohet.rl_modules import HetGPPOAgentModule, IPPOAgentModule
+    from rllib_cohet.settings import IntrinsicSettings, PolicySettings, PPOSettings
+
+    ppo, radius = PPOSettings.defaults(), PolicySettings().radius(scenario_of(path))
 
     scenario_part, variant_part = path.stem.rsplit("_", 1)
     scenario, variant = SCENARIO_OF_FILE[scenario_part], VARIANT_OF_FILE[variant_part]
@@ -60,14 +66,15 @@ def test_config_builds_what_its_name_says(path: Path):
     config = build_config(exp)
     assert config.env_config["scenario"] == scenario
     assert config.seed == 0
-    assert config.lambda_ == PPO_DEFAULTS["lambda_"] and config.lr == PPO_DEFAULTS["lr"]
-    assert config.train_batch_size_per_learner == PPO_DEFAULTS["train_batch_size_per_learner"]
+    assert config.lambda_ == ppo["lambda_"] and config.lr == ppo["lr"]
+    assert config.train_batch_size_per_learner == ppo["train_batch_size_per_learner"]
     specs = config.rl_module_spec.rl_module_specs
     cohet = config.learner_config_dict.get("cohet")
     if variant.startswith("cohet_"):
         assert cohet["variant"] == variant.removeprefix("cohet_")
-        assert cohet["beta"] == exp.plugin.get("beta", COHET_DEFAULTS["beta"])
-        assert cohet["comm_radius"] == DEFAULT_COMM_RADIUS[scenario]
+        assert IntrinsicSettings.from_learner_config(config) == exp.settings.intrinsic
+        assert cohet["beta"] == IntrinsicSettings.defaults()["beta"]
+        assert cohet["comm_radius"] == radius
         assert "cohet_dynamics" in specs
     else:
         assert cohet is None and "cohet_dynamics" not in specs
@@ -81,7 +88,7 @@ def test_config_builds_what_its_name_says(path: Path):
         assert all("comm_radius" not in (s.model_config or {}) for s in agents)
     else:
         assert all(s.module_class is HetGPPOAgentModule for s in agents)
-        assert all(s.model_config["comm_radius"] == DEFAULT_COMM_RADIUS[scenario] for s in agents)
+        assert all(s.model_config["comm_radius"] == radius for s in agents)
 
 
 #: The authors' settings per scenario (docs/reference_profile.md): comm radius, epochs,
@@ -99,8 +106,6 @@ REFERENCE = {
 @pytest.mark.parametrize("path", REFERENCE_FILES, ids=lambda p: p.stem)
 def test_reference_config_sets_the_authors_values(path: Path):
     import math
-
-    from rllib_cohet.config import COHET_DEFAULTS
 
     scenario_part, variant_part = path.stem.rsplit("_", 1)
     scenario, variant = SCENARIO_OF_FILE[scenario_part], VARIANT_OF_FILE[variant_part]
@@ -124,10 +129,7 @@ def test_reference_config_sets_the_authors_values(path: Path):
     cohet = config.learner_config_dict.get("cohet")
     if variant.startswith("cohet_"):
         assert cohet["comm_radius"] == radius and cohet["error"] == "mse"
-        if "beta_mode" in COHET_DEFAULTS:
-            assert (cohet["beta"], cohet["beta_mode"]) == (beta, mode)
-        elif mode == "plain":
-            assert cohet["beta"] == beta
+        assert (cohet["beta"], cohet["beta_mode"]) == (beta, mode)
 
 
 def test_reference_values_name_their_source():
@@ -143,7 +145,7 @@ def test_reference_values_name_their_source():
 def test_smoke_config_trains_one_iteration(ray_session):
     exp = load_experiment(CONFIGS / "smoke.yaml")
     assert exp.stop == {"training_iteration": 2}  # the file's stop replaces the base's
-    assert exp.config["seed"] == 0  # ... while config merges with it
+    assert exp.settings.runner.seed == 0  # ... while sections merge with it
     config = build_config(exp)
     assert config.train_batch_size_per_learner == 200 and config.num_epochs == 1
     algo = config.build_algo()
@@ -160,33 +162,62 @@ def test_smoke_config_trains_one_iteration(ray_session):
 # ---------------------------------------------------------------- schema vs RLlib
 
 
-def test_schema_keys_are_real_new_stack_arguments():
+def test_settings_keys_are_real_new_stack_arguments():
     from ray import tune
     from ray.rllib.algorithms.ppo import PPOConfig
 
-    from rllib_cohet.config import COHET_DEFAULTS, build_ppo_config
+    from rllib_cohet.settings import FaultToleranceSettings, PPOSettings
 
     training = set(inspect.signature(PPOConfig.training).parameters)
     training |= set(inspect.signature(PPOConfig.__mro__[1].training).parameters)
-    assert set(schema.TRAINING_KEYS) <= training
-    assert set(schema.RUNNER_KEYS) <= set(inspect.signature(build_ppo_config).parameters)
+    assert set(PPOSettings.specs()) <= training
+    assert set(FaultToleranceSettings.specs()) <= set(
+        inspect.signature(PPOConfig.fault_tolerance).parameters)
     assert set(schema.CHECKPOINT_KEYS) <= set(inspect.signature(tune.CheckpointConfig).parameters)
-    assert set(schema.COHET_SETTING_KEYS) <= set(COHET_DEFAULTS)
     for legacy in (schema.LEGACY_CONFIG_KEYS, schema.MANAGED_CONFIG_KEYS):
-        assert not set(legacy) & set(schema.CONFIG_KEYS)
+        assert not set(legacy) & set(PPOSettings.specs())
 
 
-def test_every_plugin_key_reaches_build_ppo_config():
-    from rllib_cohet.experiment import Experiment
+def test_every_setting_has_one_owner_a_default_and_a_source():
+    import dataclasses
 
-    plugin = {k: object() for k in schema.PLUGIN_KEYS}
-    config = {k: object() for k in schema.CONFIG_KEYS}
-    kwargs = Experiment("x", "navigation", config=config, plugin=plugin).build_kwargs()
-    passed = [*kwargs.get("cohet", {}).values(), *kwargs.get("env_config", {}).values(),
-              *kwargs.get("training", {}).values(), *kwargs.get("fault_tolerance", {}).values(),
-              *kwargs.values()]
-    for value in [*plugin.values(), *config.values()]:
-        assert any(value is p for p in passed)
+    from rllib_cohet.settings import RunSettings
+
+    owners: dict[str, str] = {}
+    for name, section in RunSettings.SECTIONS.items():
+        for f in dataclasses.fields(section):
+            if "accepts" in f.metadata:
+                assert f.metadata["source"], f"{name}.{f.name} says nowhere where it comes from"
+                assert f.name not in owners, f"{f.name} is in {owners.get(f.name)} and {name}"
+                owners[f.name] = name
+        defaults = section.defaults()
+        assert all(section.specs()[k].accepts(v) or v is None for k, v in defaults.items())
+
+
+def test_old_keys_still_load_where_they_live_now(tmp_path: Path):
+    old = tmp_path / "old.yaml"
+    old.write_text("old:\n  env: sampling\n  run: PPO\n  config: {seed: 3, num_envs_per_env_runner: 4,"
+                   " restart_failed_env_runners: false}\n  cohet: {variant: cohet_self, beta: 0.2,"
+                   " max_steps: 50, model_config: {z_dim: 8}, policy: ippo}\n")
+    exp = load_experiment(old, ["cohet.dynamics_lr=0.01"])
+    s = exp.settings
+    assert (s.variant, s.policy.name, s.intrinsic.beta, s.intrinsic.dynamics_lr) == (
+        "cohet_self", "ippo", 0.2, 0.01)
+    assert (s.runner.seed, s.runner.num_envs_per_env_runner, s.environment.max_steps) == (3, 4, 50)
+    assert s.fault_tolerance.restart_failed_env_runners is False
+    assert s.policy.model_config == {"z_dim": 8}
+    assert load_experiment(old, ["intrinsic.beta=0.1"]).settings.intrinsic.beta == 0.1
+    both = tmp_path / "both.yaml"
+    both.write_text("b:\n  env: sampling\n  run: PPO\n  variant: cohet_team\n"
+                    "  cohet: {beta: 0.2}\n  intrinsic: {beta: 0.1}\n")
+    with pytest.raises(ExperimentError, match="cohet.beta and intrinsic.beta are the same"):
+        load_experiment(both)
+
+
+def test_empty_file_says_it_is_empty(tmp_path: Path):
+    (tmp_path / "e.yaml").write_text("# nothing yet\n")
+    with pytest.raises(ExperimentError, match="the file is empty"):
+        load_experiment(tmp_path / "e.yaml")
 
 
 # ---------------------------------------------------------------- YAML details
@@ -202,16 +233,16 @@ def test_yaml_reads_exponent_floats_and_refuses_duplicate_keys():
 def test_base_include_merges_and_refuses_cycles(tmp_path: Path):
     (tmp_path / "b.yaml").write_text(
         "run: PPO\nstop: {training_iteration: 9, time_total_s: 60}\n"
-        "config: {lr: 1.0e-3, gamma: 0.9}\ncohet: {variant: cohet_self}\n"
+        "config: {lr: 1.0e-3, gamma: 0.9}\nvariant: cohet_self\n"
     )
     (tmp_path / "e.yaml").write_text(
         "e:\n  base: b.yaml\n  env: sampling\n  stop: {training_iteration: 2}\n"
         "  config: {gamma: 0.5}\n"
     )
-    exp = load_experiment(tmp_path / "e.yaml", ["config.lr=2e-4", "cohet.beta=0.2"])
+    exp = load_experiment(tmp_path / "e.yaml", ["config.lr=2e-4", "intrinsic.beta=0.2"])
     assert exp.stop == {"training_iteration": 2}
-    assert exp.config == {"lr": 2e-4, "gamma": 0.5}
-    assert exp.plugin == {"variant": "cohet_self", "beta": 0.2}
+    assert (exp.settings.ppo.lr, exp.settings.ppo.gamma) == (2e-4, 0.5)
+    assert (exp.variant, exp.settings.intrinsic.beta) == ("cohet_self", 0.2)
     (tmp_path / "c.yaml").write_text("base: d.yaml\n")
     (tmp_path / "d.yaml").write_text("base: c.yaml\n")
     (tmp_path / "f.yaml").write_text("f:\n  base: c.yaml\n  env: sampling\n")
@@ -222,7 +253,7 @@ def test_base_include_merges_and_refuses_cycles(tmp_path: Path):
 def test_set_parses_yaml_values_into_nested_keys():
     body: dict = {"config": {"lr": 1.0}}
     apply_override(body, "config.lr=1e-4")
-    apply_override(body, "cohet.model_config.hidden=[64, 64]")
-    apply_override(body, "cohet.policy=null")
+    apply_override(body, "policy.model_config.hidden=[64, 64]")
+    apply_override(body, "policy.name=null")
     assert body == {"config": {"lr": 1e-4},
-                    "cohet": {"model_config": {"hidden": [64, 64]}, "policy": None}}
+                    "policy": {"model_config": {"hidden": [64, 64]}, "name": None}}

@@ -52,9 +52,9 @@ def test_two_learners_take_one_learners_step_on_the_union_of_their_rows(tmp_path
 
 def _config(variant: str, num_learners: int):
     return build_ppo_config(
-        "navigation", variant, env_config={"scenario_kwargs": {"n_agents": 2}, "max_steps": 20},
+        "navigation", variant, **{"scenario_kwargs": {"n_agents": 2}, "max_steps": 20},
         num_envs_per_env_runner=4, num_learners=num_learners, seed=1,
-        training={"train_batch_size_per_learner": 40, "minibatch_size": 20, "num_epochs": 2})
+        **{"train_batch_size_per_learner": 40, "minibatch_size": 20, "num_epochs": 2})
 
 
 @pytest.mark.parametrize("variant", ["hetgppo", "cohet_team"])

@@ -15,7 +15,7 @@ ENV = {"max_steps": 5}
 def _runner(kind, num_envs=1, scenario="navigation"):
     config = build_ppo_config(
         scenario,
-        env_config=ENV,
+        **ENV,
         env_runner=kind,
         num_envs_per_env_runner=num_envs,
         seed=11,
@@ -134,7 +134,7 @@ def test_num_episodes_mode_returns_complete_episodes():
 
 
 def test_custom_connectors_are_refused():
-    config = build_ppo_config(env_config=ENV).env_runners(
+    config = build_ppo_config(**ENV).env_runners(
         env_to_module_connector=lambda env, spaces, device: [])
     with pytest.raises(ValueError, match="runs no env-to-module"):
         VmasEnvRunner(config=config)

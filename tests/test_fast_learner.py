@@ -43,8 +43,8 @@ def _parameters(learner) -> dict[str, torch.Tensor]:
 @pytest.mark.parametrize("variant", ["cohet_team", "ippo_mlp"])
 def test_fast_update_equals_rllibs_update(ray_session, variant):
     algo = build_ppo_config(
-        "navigation", variant, env_config={"max_steps": 10, "scenario_kwargs": {"n_agents": 3}},
-        num_envs_per_env_runner=30, training=SMALL, seed=0,
+        "navigation", variant, **{"max_steps": 10, "scenario_kwargs": {"n_agents": 3}},
+        num_envs_per_env_runner=30, **SMALL, seed=0,
     ).build_algo()
     learner = algo.learner_group._learner
     episodes = algo.env_runner.sample(num_timesteps=SMALL["train_batch_size_per_learner"])

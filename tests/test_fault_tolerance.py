@@ -12,7 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from rllib_cohet.config import FAULT_TOLERANCE_DEFAULTS, build_ppo_config
+from rllib_cohet.config import build_ppo_config
+from rllib_cohet.settings import FaultToleranceSettings
 
 ROOT = Path(__file__).resolve().parent.parent
 SMOKE = ROOT / "configs" / "smoke.yaml"
@@ -25,16 +26,16 @@ def test_fault_tolerance_is_on_by_default():
     assert config.restart_failed_env_runners is True
     assert config.ignore_env_runner_failures is False
     assert config.delay_between_env_runner_restarts_s == (
-        FAULT_TOLERANCE_DEFAULTS["delay_between_env_runner_restarts_s"])
+        FaultToleranceSettings.defaults()["delay_between_env_runner_restarts_s"])
     custom = build_ppo_config("navigation", "hetgppo",
-                              fault_tolerance={"restart_failed_env_runners": False})
+                              restart_failed_env_runners=False)
     assert custom.restart_failed_env_runners is False
 
 
 def test_unknown_fault_tolerance_key_is_an_error():
     with pytest.raises(ValueError, match="restart_failed_workers"):
         build_ppo_config("navigation", "hetgppo",
-                         fault_tolerance={"restart_failed_workers": True})
+                         restart_failed_workers=True)
 
 
 def test_crashed_env_runner_is_restarted_and_training_goes_on(ray_session):
@@ -42,9 +43,9 @@ def test_crashed_env_runner_is_restarted_and_training_goes_on(ray_session):
 
     config = build_ppo_config(
         "navigation", "cohet_team", num_env_runners=1, num_envs_per_env_runner=4, seed=0,
-        env_config={"max_steps": 50}, training=SMALL,
-        model_config={"hidden": (16,), "z_dim": 8, "h_dim": 8}, cohet={"dynamics_hidden": 16},
-        fault_tolerance={"delay_between_env_runner_restarts_s": 0.5},
+        **{"max_steps": 50}, **SMALL,
+        model_config={"hidden": (16,), "z_dim": 8, "h_dim": 8}, dynamics_hidden=16,
+        delay_between_env_runner_restarts_s=0.5,
     )
     algo = config.build_algo()
     try:

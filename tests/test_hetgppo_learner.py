@@ -35,8 +35,8 @@ def _aligned_fraction(batch) -> float:
 
 def _minibatch_alignment(learner_class) -> list[float]:
     config = build_ppo_config(
-        "mpe/simple_spread", "hetgppo", env_config={"max_steps": 25},
-        num_envs_per_env_runner=30, training=SMALL, seed=0,
+        "mpe/simple_spread", "hetgppo", **{"max_steps": 25},
+        num_envs_per_env_runner=30, **SMALL, seed=0,
     ).training(learner_class=learner_class, shuffle_batch_per_epoch=True)
     algo = config.build_algo()
     learner = algo.learner_group._learner
@@ -72,8 +72,8 @@ def _weights(algo):
 @pytest.mark.parametrize("scenario", ["navigation", "sampling"])
 def test_trains_two_iterations(ray_session, scenario, variant):
     config = build_ppo_config(
-        scenario, variant, env_config={"max_steps": 10}, num_envs_per_env_runner=30,
-        training={**SMALL, "lr": 1e-3}, seed=0,
+        scenario, variant, **{"max_steps": 10}, num_envs_per_env_runner=30,
+        **{**SMALL, "lr": 1e-3}, seed=0,
     )
     algo = config.build_algo()
     before = _weights(algo)
@@ -92,8 +92,8 @@ def test_trains_two_iterations(ray_session, scenario, variant):
 
 def test_checkpoint_round_trip_gives_identical_deterministic_actions(ray_session, tmp_path):
     config = build_ppo_config(
-        "navigation", "hetgppo", env_config={"max_steps": 10}, num_envs_per_env_runner=30,
-        training={**SMALL, "lr": 1e-3}, seed=0,
+        "navigation", "hetgppo", **{"max_steps": 10}, num_envs_per_env_runner=30,
+        **{**SMALL, "lr": 1e-3}, seed=0,
     )
     algo = config.build_algo()
     algo.train()

@@ -32,7 +32,7 @@ def _model_config(options) -> dict:
 
 def _module(variant="hetgppo", options=OPTIONS[0], n_agents=3):
     config = build_ppo_config(
-        "navigation", variant, env_config={"scenario_kwargs": {"n_agents": n_agents}},
+        "navigation", variant, **{"scenario_kwargs": {"n_agents": n_agents}},
         comm_radius=RADIUS if variant == "hetgppo" else None, seed=0,
         model_config=_model_config(options),
     )
@@ -199,7 +199,7 @@ def test_inference_only_module_has_no_value_networks(critic):
 
 
 def test_unknown_model_config_key_is_an_error():
-    with pytest.raises(ValueError, match=r"Unknown hetgppo model_config keys \['hiden'\]"):
+    with pytest.raises(ValueError, match=r"unknown key policy.model_config.hiden for the hetgppo module; did you mean 'hidden'"):
         build_ppo_config("navigation", "hetgppo", model_config={"hiden": (64,)})
 
 
@@ -249,5 +249,5 @@ def test_ippo_action_ignores_other_agents_while_hetgppo_hears_neighbours(observa
 
 
 def test_bad_comm_radius_is_an_error():
-    with pytest.raises(ValueError, match="comm_radius must be > 0"):
+    with pytest.raises(ValueError, match="policy.comm_radius must be a number > 0"):
         build_ppo_config("navigation", "hetgppo", comm_radius=0)

@@ -24,10 +24,10 @@ def test_ippo_mlp_trains_two_iterations_on_navigation(ray_session, num_env_runne
     config = build_ppo_config(
         "navigation",
         "ippo_mlp",
-        env_config={"max_steps": 10},
+        max_steps=10,
         num_env_runners=num_env_runners,
         num_envs_per_env_runner=30,
-        training=SMALL,
+        **SMALL,
         seed=0,
     )
     algo = config.build_algo()
@@ -70,8 +70,8 @@ SCENARIOS = ["flocking", "navigation", "reverse_transport", "sampling", "joint_p
 def test_fair_ippo_trains_one_iteration(ray_session, scenario):
     """The authors' network options (separate critic, velocity, distance) on every scenario."""
     config = build_ppo_config(
-        scenario, "ippo", env_config={"max_steps": 10}, num_envs_per_env_runner=30,
-        training={"train_batch_size_per_learner": 300, "minibatch_size": 150, "num_epochs": 1},
+        scenario, "ippo", **{"max_steps": 10}, num_envs_per_env_runner=30,
+        **{"train_batch_size_per_learner": 300, "minibatch_size": 150, "num_epochs": 1},
         model_config={"critic": "separate", "node_velocity": True, "edge_distance": True},
         seed=0,
     )

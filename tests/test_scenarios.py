@@ -12,7 +12,7 @@ from rllib_cohet.envs import SCENARIOS, VmasConfig, VmasMultiAgentEnv
 from rllib_cohet.envs.scenario_probe import probe_scenario
 from rllib_cohet.envs.scenarios import PAPER_SCENARIOS, check_scenario_kwargs, valid_scenario_kwargs
 
-# Default agent counts and scenario obs sizes of VMAS 1.5.2 (DESIGN.md section 3).
+# Default agent counts and scenario obs sizes of VMAS 1.5.2 (docs/design.md).
 EXPECTED = {
     "flocking": (4, 18),
     "navigation": (4, 18),

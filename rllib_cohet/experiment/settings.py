@@ -139,14 +139,14 @@ def move_old_keys(body: dict[str, Any], origin: Path) -> dict[str, Any]:
     for block, key, value in moves:
         path = schema.moved_key([block, key])
         if path == [block, key]:
-            raise ExperimentError(_unknown_old_key(block, key))
+            raise ExperimentError(f"{origin}: {_unknown_old_key(block, key)}")
         node = out
         for part in path[:-1]:
             node[part] = dict(node.get(part) or {})
             node = node[part]
         if path[-1] in node:
-            raise ExperimentError(f"{block}.{key} and {'.'.join(path)} are the same setting; "
-                                  f"give one")
+            raise ExperimentError(f"{origin}: {block}.{key} and {'.'.join(path)} are the same "
+                                  f"setting; give one")
         node[path[-1]] = value
     return out
 

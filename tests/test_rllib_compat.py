@@ -1,0 +1,48 @@
+"""The RLlib private attributes ``rllib_cohet.rllib_compat`` reads still exist (RLlib 2.61).
+
+If an RLlib upgrade renames one, these fail here, naming the attribute, instead of deep
+inside a training run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from ray.rllib.policy.sample_batch import MultiAgentBatch, SampleBatch
+from ray.rllib.utils.minibatch_utils import MiniBatchCyclicIterator
+
+from rllib_cohet import rllib_compat
+from rllib_cohet.config import build_ppo_config
+
+
+def _batch(rows: int = 12) -> MultiAgentBatch:
+    data = {"obs": np.arange(rows, dtype=np.float32)}
+    return MultiAgentBatch({"agent_0": SampleBatch(data), "agent_1": SampleBatch(data)}, rows)
+
+
+def test_cyclic_iterator_args_and_batch():
+    batch = _batch()
+    it = MiniBatchCyclicIterator(batch, num_epochs=2, minibatch_size=4,
+                                 shuffle_batch_per_epoch=False)
+    args = rllib_compat.cyclic_iterator_args(it)
+    assert args.batch is batch and args.minibatch_size == 4
+    assert args.num_total_minibatches == 6  # 2 epochs x 12 rows / 4
+    assert rllib_compat.iterator_batch(it) is batch
+
+
+def test_config_connectors_learner_connector_and_module_spec():
+    config = build_ppo_config("navigation", "cohet_team", max_steps=5, seed=0,
+                              num_envs_per_env_runner=2, train_batch_size_per_learner=10,
+                              minibatch_size=10, num_epochs=1)
+    assert rllib_compat.custom_env_connectors(config) == (None, None)
+    custom = config.copy(copy_frozen=False).env_runners(
+        env_to_module_connector=lambda env, spaces, device: [])
+    assert rllib_compat.custom_env_connectors(custom)[0] is not None
+    runner = config.env_runner_cls(config=config)
+    spec = config.get_multi_rl_module_spec(spaces=runner.get_spaces(), inference_only=False)
+    learner = config.learner_class(config=config, module_spec=spec)
+    assert rllib_compat.learner_module_spec(learner) is spec
+    learner.build()
+    pipeline = rllib_compat.learner_connector(learner)
+    names = [type(piece).__name__ for piece in pipeline.connectors]
+    assert names.index("NumpyToTensor") < names.index("CoHetIntrinsicReward") < names.index(
+        "GeneralAdvantageEstimation")
