@@ -22,6 +22,7 @@ from ray.rllib.core.rl_module.multi_rl_module import MultiRLModule, MultiRLModul
 from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
 from ray.rllib.env.multi_agent_env_runner import MultiAgentEnvRunner
 
+from rllib_cohet.envs.episode_callbacks import import_callbacks
 from rllib_cohet.envs.vmas_batch import env_structure
 from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
 from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
@@ -100,7 +101,7 @@ def build_ppo_config(
     }
     steps_per_runner = ppo.train_batch_size_per_learner / max(1, runner.num_env_runners)
     fragment = max(1, math.ceil(steps_per_runner / runner.num_envs_per_env_runner))
-    return (
+    config = (
         PPOConfig()
         .environment(VmasMultiAgentEnv, env_config=run.environment.env_config(),
                      disable_env_checking=True)
@@ -121,6 +122,10 @@ def build_ppo_config(
         .fault_tolerance(**dataclasses.asdict(run.fault_tolerance))
         .debugging(seed=runner.seed)
     )
+    if runner.callbacks is not None:
+        config.callbacks(import_callbacks(runner.callbacks)
+                         if isinstance(runner.callbacks, str) else runner.callbacks)
+    return config
 
 
 def _parts(run: RunSettings) -> PolicyParts:

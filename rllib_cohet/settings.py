@@ -119,6 +119,22 @@ def number_or_schedule(base: Spec) -> Spec:
     )
 
 
+def _module_found(path: str) -> bool:
+    """Whether the module of ``module.ClassName`` can be found (found, not imported: an
+    experiment file is checked before Ray is imported). The current folder is importable,
+    as :func:`~rllib_cohet.envs.episode_callbacks.import_callbacks` makes it."""
+    import importlib.util
+    import os
+    import sys
+
+    if os.getcwd() not in sys.path and "" not in sys.path:
+        sys.path.append(os.getcwd())
+    try:
+        return importlib.util.find_spec(path.rpartition(".")[0]) is not None
+    except (ImportError, ValueError):
+        return False
+
+
 BOOL = Spec("true or false", lambda v: isinstance(v, bool))
 TEXT = Spec("a string", lambda v: isinstance(v, str) and v != "")
 MAPPING = Spec("a mapping", lambda v: isinstance(v, dict))
@@ -369,6 +385,12 @@ class RunnerSettings(Section):
     num_envs_per_env_runner: int = setting(60, integer(1), "our choice: 60 VMAS sub-envs")
     num_gpus_per_learner: float = setting(0, number(0), "RLlib default")
     seed: int | None = setting(None, optional(integer(0)), "RLlib default (unseeded)")
+    callbacks: Any = setting(
+        None, Spec("a dotted path 'module.ClassName' of an RLlibCallback subclass in a module on "
+                   "PYTHONPATH or in the current folder, or null",
+                   lambda v: v is None or isinstance(v, type)
+                   or (isinstance(v, str) and "." in v.strip(".") and _module_found(v))),
+        "RLlib default (none); both env runners call its episode callbacks")
 
 
 @dataclass(frozen=True)

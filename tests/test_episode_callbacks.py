@@ -46,7 +46,7 @@ class EndOnly(RLlibCallback):
 
 
 def _runner(kind: str, callbacks: type, num_envs: int = 1):
-    config = build_ppo_config("navigation", env_config={"max_steps": 5}, env_runner=kind,
+    config = build_ppo_config("navigation", **{"max_steps": 5}, env_runner=kind,
                               num_envs_per_env_runner=num_envs, seed=11, callbacks=callbacks)
     return config.env_runner_cls(config=config)
 
@@ -148,5 +148,6 @@ def test_a_callbacks_path_that_does_not_import_exits_2(tmp_path):
         text=True, timeout=120)
     assert proc.returncode == 2
     (line,) = proc.stderr.strip().splitlines()
-    assert line.startswith("rllib: error: ") and "config.callbacks 'not_a_module.MyCallbacks':"\
-        " cannot import 'not_a_module' (no such module)" in line
+    assert line.startswith("rllib: error: ") and "runner.callbacks must be a dotted path " \
+        "'module.ClassName' of an RLlibCallback subclass in a module on PYTHONPATH" in line
+    assert "got 'not_a_module.MyCallbacks'" in line  # the old key config.callbacks, moved
