@@ -71,13 +71,14 @@ ENV_RUNNERS = {"batched": VmasEnvRunner, "stock": MultiAgentEnvRunner}
 
 
 def build_ppo_config(
-    scenario: str | RunSettings = "navigation", variant: str = "hetgppo", **settings: Any
+    scenario: str | RunSettings | None = None, variant: str | None = None, **settings: Any
 ) -> PPOConfig:
     """The complete multi-agent ``PPOConfig`` of one run.
 
     Args:
-        scenario: A VMAS scenario name, or the run's complete :class:`RunSettings`.
-        variant: One of :data:`VARIANTS` (with a scenario name).
+        scenario: A VMAS scenario name, or the run's complete :class:`RunSettings`
+            (default: ``EnvSettings.scenario``, navigation).
+        variant: One of :data:`VARIANTS` (default: ``DEFAULT_VARIANT``, hetgppo).
         **settings: Any field of a settings section by name (``beta=0.1``,
             ``max_steps=50``, ``seed=0``, ``lr=1e-4``, ``model_config={...}``,
             ``policy="ippo"``); see :meth:`RunSettings.from_keywords`.

@@ -276,7 +276,8 @@ class EnvSettings(Section):
         valid = [f.name for f in dataclasses.fields(cls)]
         unknown = sorted(set(env_config) - set(valid))
         if unknown:
-            raise ExperimentError(f"Unknown env_config keys {unknown}; valid keys: {sorted(valid)}.")
+            raise ExperimentError(
+                f"Unknown env_config keys {unknown}; valid keys: {sorted(valid)}.")
         settings = cls(**env_config)
         settings._require(integer(1).accepts(settings.max_steps), "max_steps",
                           "a positive int")
@@ -322,6 +323,9 @@ class PolicySettings(Section):
             return float(self.comm_radius)
         return DEFAULT_COMM_RADIUS.get(scenario, COMM_RADIUS)
 
+
+#: The variant of a run that names none (our choice: the paper's GNN policy, no r_int).
+DEFAULT_VARIANT = "hetgppo"
 
 #: CoHet variant name -> its intrinsic reward (``variant`` of
 #: :func:`rllib_cohet.intrinsic.intrinsic_reward`): CoHet_team (Eq. 6) or CoHet_self.
@@ -485,9 +489,12 @@ class RunSettings:
     }
 
     @classmethod
-    def create(cls, scenario: str, variant: str = "hetgppo",
+    def create(cls, scenario: str | None = None, variant: str | None = None,
                **sections: Mapping[str, Any] | None) -> RunSettings:
         """The run's settings from one mapping per section (keywords: :data:`SECTIONS`).
+
+        ``scenario`` and ``variant`` default to ``EnvSettings.scenario`` and
+        :data:`DEFAULT_VARIANT`.
 
         Raises:
             ExperimentError: A bad key or value, or a setting the variant does not use.
@@ -496,6 +503,7 @@ class RunSettings:
         if unknown:
             raise ExperimentError(f"unknown settings sections {unknown}; "
                                   f"valid: {sorted(cls.SECTIONS)}")
+        scenario, variant = scenario or EnvSettings.scenario, variant or DEFAULT_VARIANT
         given = {name: dict(sections.get(name) or {}) for name in cls.SECTIONS}
         policy = PolicySettings.from_mapping(given["policy"])
         intrinsic = None
@@ -524,7 +532,7 @@ class RunSettings:
         )
 
     @classmethod
-    def from_keywords(cls, scenario: str, variant: str = "hetgppo",
+    def from_keywords(cls, scenario: str | None = None, variant: str | None = None,
                       **settings: Any) -> RunSettings:
         """:meth:`create` from flat keywords: each names a field of exactly one section.
 

@@ -142,8 +142,9 @@ BAD_FILES = {
                               "unknown key stpo in the experiment; did you mean stop?"),
     "unknown config key": (_experiment(config__lamda=0.9),
                            "unknown key config.lamda in config; did you mean config.lambda"),
-    "unknown intrinsic key": (_experiment(intrinsic__bta=0.1),
-                              "unknown key intrinsic.bta in intrinsic; did you mean intrinsic.beta?"),
+    "unknown intrinsic key": (
+        _experiment(intrinsic__bta=0.1),
+        "unknown key intrinsic.bta in intrinsic; did you mean intrinsic.beta?"),
     "unknown key of an older file": (_experiment(cohet__bta=0.1),
                                      "unknown key cohet.bta in cohet; did you mean cohet.beta?"),
     "unknown checkpoint key": (_experiment(checkpoint_config={"num_to_kep": 2}),

@@ -166,7 +166,8 @@ def test_predicting_only_neighbour_pairs_equals_all_pairs_where_it_is_read():
     torch.manual_seed(0)
     module = CoHetDynamicsModule(
         observation_space=gym.spaces.Box(-1, 1, (10,)), action_space=gym.spaces.Box(-1, 1, (2,)),
-        model_config={"agent_ids": ["agent_0", "agent_1", "agent_2"]},
+        model_config={"agent_ids": ["agent_0", "agent_1", "agent_2"], "hidden": 128,
+                      "obs_layout": {"obs_dim": 6}},
     )
     x = torch.randn(5, 3, 8)  # D = 10 - 4 = 6, A = 2
     pairs = torch.rand(5, 3, 3) < 0.5

@@ -199,7 +199,8 @@ def test_inference_only_module_has_no_value_networks(critic):
 
 
 def test_unknown_model_config_key_is_an_error():
-    with pytest.raises(ValueError, match=r"unknown key policy.model_config.hiden for the hetgppo module; did you mean 'hidden'"):
+    with pytest.raises(ValueError, match="unknown key policy.model_config.hiden for the "
+                       "hetgppo module; did you mean 'hidden'"):
         build_ppo_config("navigation", "hetgppo", model_config={"hiden": (64,)})
 
 

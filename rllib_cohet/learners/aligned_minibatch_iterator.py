@@ -57,7 +57,8 @@ class AlignedMiniBatchIterator(MiniBatchCyclicIterator):
         super().__init__(batch, num_epochs=num_epochs, minibatch_size=minibatch_size,
                          shuffle_batch_per_epoch=shuffle_batch_per_epoch,
                          num_total_minibatches=num_total_minibatches, **kwargs)
-        self.batch, self.minibatch_size, self.shuffle = batch, minibatch_size, shuffle_batch_per_epoch
+        self.batch, self.minibatch_size = batch, minibatch_size
+        self.shuffle = shuffle_batch_per_epoch
         self.num_total_minibatches = num_total_minibatches or self.num_minibatches(
             batch, num_epochs=num_epochs, minibatch_size=minibatch_size)
 
