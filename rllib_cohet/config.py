@@ -165,8 +165,20 @@ def _module_specs(run: RunSettings, parts: PolicyParts, agents: list[str],
         specs[DYNAMICS_MODULE_ID] = RLModuleSpec(
             module_class=CoHetDynamicsModule, learner_only=True,
             model_config={"agent_ids": list(agents), "hidden": run.intrinsic.dynamics_hidden,
-                          "obs_layout": layout})
+                          "obs_layout": layout,
+                          "loss_dims": _loss_dims(run, layout["obs_dim"])})
     return specs
+
+
+def _loss_dims(run: RunSettings, obs_dim: int) -> list[int] | None:
+    """``intrinsic.dynamics_loss_dims``, checked against the scenario observation's size D."""
+    dims = run.intrinsic.dynamics_loss_dims
+    if dims is not None and not 0 <= dims[0] < dims[1] <= obs_dim:
+        raise ExperimentError(
+            f"intrinsic.dynamics_loss_dims {list(dims)} is outside the {run.scenario} "
+            f"observation ({obs_dim} dims); give [start, stop) with 0 <= start < stop <= "
+            f"{obs_dim}.")
+    return dims
 
 
 def _agent_is_module(agent_id: str, *args: Any, **kwargs: Any) -> str:

@@ -40,14 +40,14 @@ import math
 import torch
 
 from rllib_cohet.nn.comm_graph import neighbour_mask as _comm_neighbour_mask
+from rllib_cohet.settings import BETA_MODES, INTRINSIC_ERRORS, INTRINSIC_VARIANTS
 
 DIST_EPS = 1e-6
 """Lower bound on the distance in Eq. 3 (our choice; the paper and reference code have none)."""
 
-VARIANTS = ("team", "self")
-ERRORS = ("l2", "mse")
-#: How beta weights r_int: ``"plain"`` (beta * r_int) or ``"percent"`` (:func:`percent_scaled`).
-BETA_MODES = ("plain", "percent")
+#: The variants, error norms and beta modes (held with the settings that choose them).
+VARIANTS: tuple[str, ...] = tuple(INTRINSIC_VARIANTS.values())
+ERRORS, BETA_MODES = INTRINSIC_ERRORS, BETA_MODES
 
 
 def _check_radius(comm_radius: float) -> None:

@@ -324,6 +324,12 @@ class PolicySettings(Section):
         return DEFAULT_COMM_RADIUS.get(scenario, COMM_RADIUS)
 
 
+#: How beta weights r_int: "plain" (beta * r_int, the paper's Algorithm 1) or "percent"
+#: (the authors' code: :func:`rllib_cohet.intrinsic.percent_scaled`).
+BETA_MODES: tuple[str, ...] = ("plain", "percent")
+#: The error norms of Eq. 6: "l2" (the paper's) or "mse" (the authors' code).
+INTRINSIC_ERRORS: tuple[str, ...] = ("l2", "mse")
+
 #: The variant of a run that names none (our choice: the paper's GNN policy, no r_int).
 DEFAULT_VARIANT = "hetgppo"
 
@@ -349,13 +355,24 @@ class IntrinsicSettings(Section):
         0.05, number(0),
         "our choice: untrained dynamics models give r_int of about -0.3 to -1.5 per step, "
         "so beta * r_int starts near navigation's shaped reward (the paper gives none)")
-    error: str = setting("l2", choice("l2", "mse"), "paper: L2 norm (the reference code: MSE)")
+    beta_mode: str = setting(
+        "plain", choice(*BETA_MODES),
+        "paper: r_ext + beta * r_int ('percent': the reference code's per-fragment scaling, "
+        "beta then a percentage of max |r_ext|)")
+    error: str = setting("l2", choice(*INTRINSIC_ERRORS),
+                         "paper: L2 norm (the reference code: MSE)")
     dynamics_lr: float = setting(1e-3, number(0, open_lo=True), "reference code")
     dynamics_hidden: int = setting(128, integer(1), "reference code")
     dynamics_epochs: int | None = setting(
         1, optional(integer(1)),
         "our choice: one pass per update (null: PPO's num_epochs, about 20% slower at 4 "
         "agents); the paper says only 'continually trained'")
+    dynamics_loss_dims: list[int] | None = setting(
+        None, optional(Spec("a [start, stop) pair of integers",
+                            lambda v: isinstance(v, list) and len(v) == 2
+                            and all(_is_int(d) for d in v))),
+        "our choice: the loss over every scenario-observation dim (the reference code's "
+        "navigation and reverse transport scripts: [0, 6]); r_int still compares all dims")
     variant: str = "team"
     comm_radius: float = COMM_RADIUS
 

@@ -167,7 +167,7 @@ def test_predicting_only_neighbour_pairs_equals_all_pairs_where_it_is_read():
     module = CoHetDynamicsModule(
         observation_space=gym.spaces.Box(-1, 1, (10,)), action_space=gym.spaces.Box(-1, 1, (2,)),
         model_config={"agent_ids": ["agent_0", "agent_1", "agent_2"], "hidden": 128,
-                      "obs_layout": {"obs_dim": 6}},
+                      "obs_layout": {"obs_dim": 6}, "loss_dims": None},
     )
     x = torch.randn(5, 3, 8)  # D = 10 - 4 = 6, A = 2
     pairs = torch.rand(5, 3, 3) < 0.5
@@ -263,7 +263,8 @@ def test_dynamics_loss_dims_restrict_the_loss_not_the_reward(ray_session):
     torch.manual_seed(0)
     module = CoHetDynamicsModule(
         observation_space=gym.spaces.Box(-1, 1, (14,)), action_space=gym.spaces.Box(-1, 1, (2,)),
-        model_config={"agent_ids": ["agent_0", "agent_1"], "loss_dims": [0, 6]},
+        model_config={"agent_ids": ["agent_0", "agent_1"], "loss_dims": [0, 6], "hidden": 128,
+                      "obs_layout": {"obs_dim": 10}},
     )
     batch = {DYN_INPUT: torch.randn(5, 2, 12), DYN_TARGET: torch.randn(5, 2, 10),
              Columns.LOSS_MASK: torch.tensor([True, True, False, True, True])}
@@ -291,11 +292,11 @@ def test_dynamics_loss_dims_restrict_the_loss_not_the_reward(ray_session):
 
 def test_bad_beta_mode_and_loss_dims_are_clear_errors():
     with pytest.raises(ValueError, match=r"beta_mode must be one of \['plain', 'percent'\]"):
-        build_ppo_config("navigation", "cohet_team", cohet={"beta_mode": "pct"})
-    with pytest.raises(ValueError, match="beta must be >= 0"):
-        build_ppo_config("navigation", "cohet_team", cohet={"beta_mode": "percent", "beta": -20})
+        build_ppo_config("navigation", "cohet_team", beta_mode="pct")
+    with pytest.raises(ValueError, match="beta must be a number >= 0"):
+        build_ppo_config("navigation", "cohet_team", beta_mode="percent", beta=-20)
     outside = r"dynamics_loss_dims \[0, 99\] is outside the navigation observation \(18 dims\)"
     with pytest.raises(ValueError, match=outside):
-        build_ppo_config("navigation", "cohet_team", cohet={"dynamics_loss_dims": [0, 99]})
-    with pytest.raises(ValueError, match=r"\[start, stop\) pair of integers, got \[6\]"):
-        build_ppo_config("navigation", "cohet_team", cohet={"dynamics_loss_dims": [6]})
+        build_ppo_config("navigation", "cohet_team", dynamics_loss_dims=[0, 99])
+    with pytest.raises(ValueError, match=r"\[start, stop\) pair of integers or null, got \[6\]"):
+        build_ppo_config("navigation", "cohet_team", dynamics_loss_dims=[6])
