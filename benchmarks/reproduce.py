@@ -106,7 +106,7 @@ def plan(args: argparse.Namespace) -> list[Job]:
     """The sweep's experiments: Table 1 (scenario x variant) and Table 3 (agent counts)."""
     common = [f"config.lr={args.lr}", f"config.train_batch_size_per_learner={args.batch}",
               f"config.minibatch_size={args.minibatch}", f"config.num_epochs={args.epochs}",
-              "config.seed=0", *args.set]
+              "runner.seed=0", *args.set]
     iters = math.ceil(args.steps / args.batch)
     jobs = [
         Job(f"{s}_{suffix}", f"configs/{s}_{suffix}.yaml", args.results / "table1", common, iters)
@@ -116,7 +116,7 @@ def plan(args: argparse.Namespace) -> list[Job]:
         iters3 = math.ceil(args.table3_steps / args.batch)
         jobs += [
             Job(f"navigation_team n={n}", "configs/navigation_team.yaml",
-                args.results / "table3" / f"n{n}", [*common, f"cohet.scenario_kwargs.n_agents={n}"],
+                args.results / "table3" / f"n{n}", [*common, f"environment.scenario_kwargs.n_agents={n}"],
                 iters3)
             for n in args.table3_agents
         ]
@@ -221,7 +221,7 @@ def _variant_runs(runs: list[Run], scenario: str, variant: str) -> list[Run]:
 #: What the paper's Table 2 is comparable to (the caption under our Table 2).
 TABLE2_NOTE = (
     "Per agent-step, final. *added* is the term that was added to the reward (beta x r_int "
-    "with `cohet.beta_mode: plain`, the percent-scaled r_int with `percent`); *raw* is r_int "
+    "with `intrinsic.beta_mode: plain`, the percent-scaled r_int with `percent`); *raw* is r_int "
     "itself (Eq. 6, or its self variant), which does not depend on beta or the mode. The "
     "paper's Table 2 is comparable to the *added* columns: the authors' public code logs the "
     "episode mean of the scaled term, with beta 20 in percent mode (so 'added' is at most 20% "
@@ -363,7 +363,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument("--lr", type=float, default=3e-4,
                         help="default 3e-4: the paper's 5e-5 barely moves in a small budget")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="more rllib train --set overrides, e.g. config.num_env_runners=4")
+                        help="more rllib train --set overrides, e.g. runner.num_env_runners=4")
     parser.add_argument("--checkpoint-freq", type=int, default=2)
     parser.add_argument("--jobs", type=int, default=1, help="experiments at a time")
     parser.add_argument("--cpus-per-job", type=int, default=1)

@@ -48,7 +48,7 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                        "start a private local Ray, dashboard on 127.0.0.1 only")
     train.add_argument("--num-cpus", type=int, help="CPUs of the local Ray (default: all)")
     train.add_argument("--num-samples", type=int, default=1, metavar="N",
-                       help="trials; with config.seed set, seeds seed .. seed+N-1")
+                       help="trials; with runner.seed set, seeds seed .. seed+N-1")
     train.add_argument("--resume", action="store_true",
                        help="resume <storage-path>/<experiment> (unfinished and errored "
                        "trials continue from their last checkpoint)")

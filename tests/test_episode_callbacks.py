@@ -126,7 +126,7 @@ def test_yaml_callbacks_log_a_custom_metric_into_result_json_and_tensorboard(tmp
     proc = subprocess.run(
         [sys.executable, "-m", "rllib_cohet.cli", "train", "-f", str(ROOT / "configs" /
          "smoke.yaml"), "--stop", '{"training_iteration": 1}', "--storage-path", str(storage),
-         "--set", "config.callbacks=my_module.MyCallbacks", "--num-cpus", "1"],
+         "--set", "runner.callbacks=my_module.MyCallbacks", "--num-cpus", "1"],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     (trial,) = (storage / "smoke").glob("smoke_*")

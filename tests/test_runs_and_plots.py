@@ -150,15 +150,15 @@ def test_summary_and_csv(tmp_path: Path):
 def test_param_space_grids_beta_and_seeds():
     from rllib_cohet.experiment import build_config, load_experiment
 
-    exp = load_experiment(ROOT / "configs" / "smoke.yaml", ["config.seed=7"])
+    exp = load_experiment(ROOT / "configs" / "smoke.yaml", ["runner.seed=7"])
     space = param_space(build_config(exp), exp, [0.0, 0.2], seeds=3)
     assert space["learner_config_dict"]["cohet"]["beta"] == {"grid_search": [0.0, 0.2]}
     assert space["learner_config_dict"]["cohet"]["variant"] == "team"
     assert space["seed"] == {"grid_search": [7, 8, 9]}
     assert param_space(build_config(exp), exp, [0.1], seeds=1)["seed"] == 7
     assert space["learner_config_dict"]["cohet"]["beta_mode"] == "plain"
-    pct = load_experiment(ROOT / "configs" / "smoke.yaml", ["cohet.beta_mode=percent",
-                                                            "cohet.dynamics_loss_dims=[0, 6]"])
+    pct = load_experiment(ROOT / "configs" / "smoke.yaml", ["intrinsic.beta_mode=percent",
+                                                            "intrinsic.dynamics_loss_dims=[0, 6]"])
     cohet = param_space(build_config(pct), pct, [10.0, 20.0], seeds=1)["learner_config_dict"][
         "cohet"]
     assert (cohet["beta_mode"], cohet["dynamics_loss_dims"]) == ("percent", [0, 6])

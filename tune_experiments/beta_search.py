@@ -12,9 +12,8 @@ On a Ray cluster only the flags change (the cluster's CPUs run the trials in par
         --betas 0 0.01 0.02 0.05 0.1 0.2 0.5 --seeds 4 --iterations 1000 --scheduler asha
 
 Every trial is the experiment YAML's run (``rllib train`` would run the same) with its own
-beta (``learner_config_dict["cohet"]["beta"]``) and seed. Tune writes the trials under
-``<storage-path>/<name>/``; at the end this script writes ``beta_search.csv`` (beta, seed,
-iterations, final extrinsic team and agent return, mean intrinsic reward, status) and
+beta (``intrinsic.beta``) and seed. Tune writes the trials under ``<storage-path>/<name>/``;
+at the end this script writes ``beta_search.csv`` (beta, seed, iterations, final extrinsic team and agent return, mean intrinsic reward, status) and
 ``beta_search.png`` (final team return vs beta) there and prints the table. ``--resume``
 continues an interrupted search. ``--scheduler asha`` stops weak trials early on the
 extrinsic team return (a trial it stopped has fewer iterations in the table).
@@ -40,7 +39,7 @@ def _args(argv: list[str] | None) -> argparse.Namespace:
                         help="a CoHet experiment YAML (default configs/sampling_team.yaml)")
     parser.add_argument("--betas", nargs="+", type=float, default=[0.0, 0.02, 0.05, 0.2],
                         help="the grid (default 0 0.02 0.05 0.2; 0 = HetGPPO's reward)")
-    parser.add_argument("--seeds", type=int, default=2, help="seeds config.seed .. +N-1")
+    parser.add_argument("--seeds", type=int, default=2, help="seeds runner.seed .. +N-1")
     parser.add_argument("--iterations", type=int, default=10,
                         help="training iterations per trial (the budget)")
     parser.add_argument("--scheduler", choices=("none", "asha"), default="none")

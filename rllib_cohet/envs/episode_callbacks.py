@@ -62,19 +62,19 @@ def import_callbacks(path: str) -> type[RLlibCallback]:
     """
     module_name, _, class_name = path.rpartition(".")
     if not module_name or not class_name:
-        raise ValueError(f"config.callbacks must be 'module.ClassName' (a dotted path to an "
+        raise ValueError(f"runner.callbacks must be 'module.ClassName' (a dotted path to an "
                          f"RLlibCallback subclass), got {path!r}")
     if os.getcwd() not in sys.path and "" not in sys.path:
         sys.path.append(os.getcwd())
     try:
         module = importlib.import_module(module_name)
     except ImportError as e:
-        raise ValueError(f"config.callbacks {path!r}: cannot import {module_name!r} ({e}); "
+        raise ValueError(f"runner.callbacks {path!r}: cannot import {module_name!r} ({e}); "
                          f"put it in the current folder or on PYTHONPATH") from None
     cls = getattr(module, class_name, None)
     if not (isinstance(cls, type) and issubclass(cls, RLlibCallback)):
         what = "nothing" if cls is None else type(cls).__name__
-        raise ValueError(f"config.callbacks {path!r}: {module_name}.{class_name} is {what}, "
+        raise ValueError(f"runner.callbacks {path!r}: {module_name}.{class_name} is {what}, "
                          f"not a subclass of ray.rllib.callbacks.callbacks.RLlibCallback")
     return cls
 

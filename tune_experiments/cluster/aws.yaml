@@ -35,8 +35,8 @@ available_node_types:
     node_config:
       InstanceType: c5.4xlarge
       InstanceMarketOptions: {MarketType: spot}
-  # For the paper's full budget on GPUs (--set config.num_gpus_per_learner=1 and
-  # --set cohet.device=cuda), add a node type such as:
+  # For the paper's full budget on GPUs (--set runner.num_gpus_per_learner=1 and
+  # --set environment.device=cuda), add a node type such as:
   #   gpu_worker: {min_workers: 0, max_workers: 2, resources: {CPU: 8, GPU: 1},
   #                node_config: {InstanceType: g5.2xlarge}}
 
