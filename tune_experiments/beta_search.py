@@ -94,12 +94,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     from ray import tune
 
-    from rllib_cohet.beta_search import (
-        plot_return_vs_beta,
-        results_table,
-        summary,
-        write_csv,
-    )
+    from rllib_cohet.beta_search import results_table
     from rllib_cohet.train import IterationLine, TrialsDone, init_ray
 
     name = args.name or f"{exp.name}_beta_search"
@@ -138,10 +133,17 @@ def main(argv: list[str] | None = None) -> int:
             import ray
 
             ray.shutdown()
+    _report(rows, exp_path, f"{exp.scenario} {exp.variant}: return vs beta")
+    return 1 if grid.errors else 0
+
+
+def _report(rows: list, exp_path: str, title: str) -> None:
+    """Writes ``beta_search.csv`` and ``.png`` next to the trials and prints the table."""
+    from rllib_cohet.beta_search import plot_return_vs_beta, summary, write_csv
+
     local = Path(exp_path) if "://" not in exp_path else Path(".")
     csv_path = write_csv(rows, local / "beta_search.csv")
-    png_path = plot_return_vs_beta(rows, local / "beta_search.png",
-                                   f"{exp.scenario} {exp.variant}: return vs beta")
+    png_path = plot_return_vs_beta(rows, local / "beta_search.png", title)
     print(f"{'beta':>8} {'seed':>4} {'iters':>5} {'team_return':>12} {'agent_return':>12} "
           f"{'r_int':>9} status")
     for r in rows:
@@ -150,7 +152,6 @@ def main(argv: list[str] | None = None) -> int:
     for beta, mean, std, n in summary(rows):
         print(f"beta {beta:g}: team return {mean:.3f} +- {std:.3f} over {n} trial(s)")
     print(f"wrote {csv_path}\nwrote {png_path}", flush=True)
-    return 1 if grid.errors else 0
 
 
 if __name__ == "__main__":
