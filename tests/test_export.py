@@ -61,9 +61,9 @@ def run(ray_session, tmp_path_factory):
     """A 3-agent navigation checkpoint after one iteration, and recorded joint-forward actions."""
     folder = tmp_path_factory.mktemp("export")
     config = build_ppo_config(
-        "navigation", env_config={"scenario_kwargs": {"n_agents": N_AGENTS}, "max_steps": 50},
+        "navigation", **{"scenario_kwargs": {"n_agents": N_AGENTS}, "max_steps": 50},
         num_envs_per_env_runner=8, seed=3,
-        training={"train_batch_size_per_learner": 80, "minibatch_size": 80, "num_epochs": 1})
+        **{"train_batch_size_per_learner": 80, "minibatch_size": 80, "num_epochs": 1})
     algo = config.build_algo()
     try:
         algo.train()  # the weights move off their initialisation
