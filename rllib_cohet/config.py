@@ -23,7 +23,8 @@ from ray.rllib.core.rl_module.rl_module import RLModule, RLModuleSpec
 from ray.rllib.env.multi_agent_env_runner import MultiAgentEnvRunner
 
 from rllib_cohet.envs.episode_callbacks import import_callbacks
-from rllib_cohet.envs.vmas_batch import env_structure
+from rllib_cohet.envs.scenario_probe import probe_scenario
+from rllib_cohet.envs.vmas_batch import VmasConfig, agent_ids
 from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
 from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
 from rllib_cohet.learners.cohet_learner import COHET_LEARNERS
@@ -92,7 +93,9 @@ def build_ppo_config(
     run = (scenario if isinstance(scenario, RunSettings)
            else RunSettings.from_keywords(scenario, variant, **settings))
     parts = _parts(run)
-    agents, layout = env_structure(run.environment)
+    # The agents and the observation layout, from building the scenario once (cached).
+    info = probe_scenario(VmasConfig.from_dict(run.environment.env_config()))
+    agents, layout = agent_ids(info.n_agents), dataclasses.asdict(info.layout)
     module_specs = _module_specs(run, parts, agents, layout)
     ppo, runner = run.ppo, run.runner
     learner_config = {
@@ -154,7 +157,7 @@ def _parts(run: RunSettings) -> PolicyParts:
 
 
 def _module_specs(run: RunSettings, parts: PolicyParts, agents: list[str],
-                  layout: dict[str, int]) -> dict[str, RLModuleSpec]:
+                  layout: dict[str, Any]) -> dict[str, RLModuleSpec]:
     """One module per agent, and CoHet's learner-only dynamics models."""
     model_config = dict(run.policy.model_config)
     if parts.communicates:  # the GNN's radius (CoHet's too), and the obs layout

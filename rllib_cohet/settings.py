@@ -261,10 +261,11 @@ class EnvSettings(Section):
     scenario_kwargs: dict[str, Any] = setting(
         dict, MAPPING, "VMAS's own defaults; the scenario's make_world reads them", factory=True)
     heterogeneity: Any = setting(
-        "preset",
-        Spec("'preset', 'none' or a mapping {trait: value(s)}",
-             lambda v: v in ("preset", "none") or isinstance(v, dict)),
-        "our choice: the paper's heterogeneity per scenario (envs/heterogeneity.py)")
+        None,
+        Spec("'preset', 'none', a mapping {trait: value(s)} or null",
+             lambda v: v is None or v in ("preset", "none") or isinstance(v, dict)),
+        "our choice: null = the paper's preset where the scenario has one "
+        "(envs/heterogeneity.py), else none")
     max_steps: int = setting(200, integer(1), "paper: episodes of 200 steps")
     device: str = setting("cpu", TEXT, "our choice: VMAS on the CPU (torch device name)")
     scenario: str = "navigation"

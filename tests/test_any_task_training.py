@@ -25,8 +25,8 @@ SMALL_NET = {"hidden": [16], "z_dim": 8, "h_dim": 8}
 def test_one_small_iteration_outside_the_paper(ray_session, scenario, n_agents, state_prefix,
                                                 variant):
     config = build_ppo_config(
-        scenario, variant, env_config={"max_steps": 10}, num_envs_per_env_runner=4,
-        training=TINY, model_config=SMALL_NET, seed=0,
+        scenario, variant, **{"max_steps": 10}, num_envs_per_env_runner=4,
+        **TINY, model_config=SMALL_NET, seed=0,
         **({"cohet": {"dynamics_hidden": 16}} if variant == "cohet_team" else {}),
     )
     algo = config.build_algo()

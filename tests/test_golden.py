@@ -4,7 +4,8 @@
 before the settings redesign (and re-recorded from main whenever other work changed what a
 file builds). Every key must be equal, except the keys the redesign adds on purpose
 (:data:`ADDED`): the agent order and observation layout, which modules now get from the
-config instead of parsing agent names and vector lengths.
+config instead of parsing agent names and vector lengths; the layout holds what was a key of
+its own (:data:`MOVED`, compared by value).
 """
 
 from __future__ import annotations
@@ -20,6 +21,13 @@ ADDED = {
     r"_rl_module_spec\.model_config(\.agent_ids)?": "agent order for the joint forward",
     r"_rl_module_spec\.(rl_module_specs|module_specs)\.\w+\.model_config\.obs_layout(\..+)?":
         "the env's observation layout",
+}
+
+
+#: Keys of the recorded config now found under another key (same value).
+MOVED = {
+    r"(_rl_module_spec\.(?:rl_module_specs|module_specs)\.\w+\.model_config)\.state_prefix":
+        r"\1.obs_layout.state_prefix",
 }
 
 
@@ -44,6 +52,9 @@ def differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
         elif key in old_flat:
             if old_flat[key] is None and any(re.fullmatch(p, key) for p in ADDED):
                 continue  # None -> a mapping that is added on purpose
+            moved = [re.sub(p, to, key) for p, to in MOVED.items() if re.fullmatch(p, key)]
+            if moved and new_flat.get(moved[0], object()) == old_flat[key]:
+                continue
             out.append(f"{key}: {old_flat[key]!r} -> (missing)")
         elif not any(re.fullmatch(p, key) for p in ADDED):
             out.append(f"{key}: (missing) -> {new_flat[key]!r}")
@@ -64,3 +75,7 @@ def test_the_comparison_finds_a_changed_key():
     old = {"a": {"b": 1, "c": 2.0}, "_rl_module_spec": {"model_config": None}}
     new = {"a": {"b": 1, "c": 2.5}, "_rl_module_spec": {"model_config": {"agent_ids": ["x"]}}}
     assert differences(old, new) == ["a.c: 2.0 -> 2.5"]
+    spec = "_rl_module_spec.rl_module_specs.agent_0.model_config"
+    old = {spec: {"state_prefix": True}}
+    assert differences(flatten(old), {spec: {"obs_layout": {"state_prefix": True}}}) == []
+    assert differences(flatten(old), {spec: {"obs_layout": {"state_prefix": False}}}) != []

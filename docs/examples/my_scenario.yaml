@@ -5,16 +5,19 @@ my_scenario:
   run: PPO
   stop:
     training_iteration: 2
+  variant: cohet_team
   config:
     train_batch_size_per_learner: 200
     minibatch_size: 200
     num_epochs: 1
+  runner:
     num_envs_per_env_runner: 4
-  cohet:
-    variant: cohet_team
+  environment:
     scenario_kwargs: {n_agents: 3}              # read by make_world
     heterogeneity: {radius: [0.04, 0.06, 0.08]} # one value per agent
-    comm_radius: 0.5
     max_steps: 50
-    dynamics_hidden: 32
+  policy:
+    comm_radius: 0.5
     model_config: {hidden: [32], z_dim: 16, h_dim: 16}
+  intrinsic:
+    dynamics_hidden: 32

@@ -2,9 +2,8 @@
 
 :func:`build_config` imports RLlib (it does not start Ray) and calls
 :func:`rllib_cohet.config.build_ppo_config` with the experiment's settings. Its errors (an
-unknown variant, policy or model key, a setting the variant does not use, scenario kwargs)
-and the checks it leaves to env construction and RLlib (the heterogeneity spec,
-``PPOConfig.validate()``) come back as :class:`ExperimentError` s prefixed with the file.
+unknown variant, policy or model key, a setting the variant does not use; the scenario, its
+kwargs and heterogeneity, checked by building it once) and ``PPOConfig.validate()``'s come back as :class:`ExperimentError` s prefixed with the file.
 """
 
 from __future__ import annotations
@@ -25,15 +24,9 @@ def build_config(exp: Experiment) -> PPOConfig:
         ExperimentError: Any bad setting, prefixed with the file.
     """
     from rllib_cohet.config import build_ppo_config
-    from rllib_cohet.envs.heterogeneity import resolve_traits
 
     try:
-        config = build_ppo_config(exp.settings)
-        env = exp.settings.environment
-        try:
-            resolve_traits(env.scenario, env.heterogeneity, len(config.policies))
-        except ValueError as e:
-            raise ExperimentError(f"environment.heterogeneity: {e}") from None
+        config = build_ppo_config(exp.settings)  # builds the scenario once: kwargs, traits
         config.validate()
     except ExperimentError as e:
         raise ExperimentError(f"{exp.source}: {e}") from None
