@@ -219,3 +219,26 @@ def test_asha_waits_for_a_finite_return_and_then_ranks_it(monkeypatch):
     assert scheduler.on_trial_result(None, b, {"training_iteration": 2, TEAM_RETURN: 5.0}) == stop
     with pytest.raises(ExperimentError, match="--grace-period must be in 1..4"):
         asha(iterations=4, grace_period=0)
+
+
+def test_beta_plot_shows_the_returns_not_an_offset(tmp_path, monkeypatch):
+    import matplotlib.figure
+
+    from rllib_cohet.beta_search import BetaResult, plot_return_vs_beta
+
+    rows = [BetaResult(b, s, 3, -1.26901 + 1e-5 * s + 2e-5 * b, 0.0, 0.0, "ok")
+            for b in (0.0, 0.05, 0.2) for s in (0, 1)]
+    seen = {}
+    savefig = matplotlib.figure.Figure.savefig
+
+    def recording(self, *args, **kwargs):
+        self.canvas.draw()
+        seen["offset"] = self.axes[0].yaxis.get_major_formatter().get_offset()
+        seen["ticks"] = [t.get_text() for t in self.axes[0].get_yticklabels()]
+        return savefig(self, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", recording)
+    plot_return_vs_beta(rows, tmp_path / "b.png", "t")
+    assert seen["offset"] == ""
+    ticks = [float(t.replace("\N{MINUS SIGN}", "-")) for t in seen["ticks"] if t]
+    assert ticks and all(-1.2692 < t < -1.2688 for t in ticks)  # the returns themselves
