@@ -30,8 +30,13 @@ from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
 from rllib_cohet.learners.cohet_learner import COHET_LEARNERS
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID, CoHetDynamicsModule
-from rllib_cohet.rl_modules.hetgppo_agent_module import HETGPPO_DEFAULTS, HetGPPOAgentModule
-from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule
+from rllib_cohet.rl_modules.hetgppo_agent_module import (
+    HETGPPO_DEFAULTS,
+    HetGPPOAgentModule,
+    IPPOAgentModule,
+    check_model_config,
+)
+from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule, IPPOMultiRLModule
 from rllib_cohet.settings import INTRINSIC_VARIANTS, ExperimentError, RunSettings
 
 
@@ -44,25 +49,35 @@ class PolicyParts:
         multi_module: The MultiRLModule that runs the agents' forward passes.
         learner: The PPO learner class.
         model_keys: The ``model_config`` keys the agent module reads.
-        communicates: Whether the agents exchange messages (their modules get
-            ``comm_radius``, the agent order and the observation layout).
+        joint: Whether one joint forward runs all agents (the modules get the agent order
+            and the observation layout, and :func:`check_model_config` checks their keys).
+        communicates: Whether the agents exchange messages (the modules get
+            ``comm_radius``).
     """
 
     agent_module: type[RLModule] | None
     multi_module: type[MultiRLModule]
     learner: type[Learner]
     model_keys: tuple[str, ...]
+    joint: bool
     communicates: bool
 
 
+_HETGPPO_KEYS = tuple(HETGPPO_DEFAULTS)
+_MLP_KEYS = tuple(f.name for f in dataclasses.fields(DefaultModelConfig))
+
 #: The policies. "hetgppo": per-agent GNN policies (Eq. 1) run jointly, with aligned
-#: minibatches; "ippo": RLlib's default PPO module per agent (MLP policy and value nets on the
-#: agent's own observation), no communication.
+#: minibatches; "ippo": the same per-agent network and joint forward with communication off
+#: (h_i = psi_i(z_i); the CoHet authors' IPPO baseline: only communication differs);
+#: "ippo_mlp": RLlib's default PPO module per agent (MLP policy and value nets on the agent's
+#: whole observation), a sanity baseline.
 POLICIES: dict[str, PolicyParts] = {
     "hetgppo": PolicyParts(HetGPPOAgentModule, HetGPPOMultiRLModule, HetGPPOLearner,
-                           tuple(HETGPPO_DEFAULTS), True),
-    "ippo": PolicyParts(None, MultiRLModule, PPOTorchLearner,
-                        tuple(f.name for f in dataclasses.fields(DefaultModelConfig)), False),
+                           _HETGPPO_KEYS, joint=True, communicates=True),
+    "ippo": PolicyParts(IPPOAgentModule, IPPOMultiRLModule, HetGPPOLearner, _HETGPPO_KEYS,
+                        joint=True, communicates=False),
+    "ippo_mlp": PolicyParts(None, MultiRLModule, PPOTorchLearner, _MLP_KEYS,
+                            joint=False, communicates=False),
 }
 
 #: Every variant name: a policy alone, or a CoHet intrinsic reward on a policy.
@@ -118,7 +133,7 @@ def build_ppo_config(
         .multi_agent(policies=list(agents), policy_mapping_fn=_agent_is_module)
         .rl_module(rl_module_spec=MultiRLModuleSpec(
             multi_rl_module_class=parts.multi_module, rl_module_specs=module_specs,
-            model_config={"agent_ids": list(agents)} if parts.communicates else None))
+            model_config={"agent_ids": list(agents)} if parts.joint else None))
         .training(**ppo.training())
         .learners(num_learners=0, num_gpus_per_learner=runner.num_gpus_per_learner,
                   learner_class=COHET_LEARNERS[parts.learner] if run.intrinsic else parts.learner,
@@ -153,6 +168,8 @@ def _parts(run: RunSettings) -> PolicyParts:
             raise ExperimentError(
                 f"unknown key policy.model_config.{key} for the {run.policy.name} "
                 f"module; {hint}")
+    if parts.joint:
+        check_model_config(run.policy.model_config)  # the network options' values
     return parts
 
 
@@ -160,8 +177,10 @@ def _module_specs(run: RunSettings, parts: PolicyParts, agents: list[str],
                   layout: dict[str, Any]) -> dict[str, RLModuleSpec]:
     """One module per agent, and CoHet's learner-only dynamics models."""
     model_config = dict(run.policy.model_config)
-    if parts.communicates:  # the GNN's radius (CoHet's too), and the obs layout
-        model_config.update(comm_radius=run.policy.radius(run.scenario), obs_layout=layout)
+    if parts.joint:
+        model_config["obs_layout"] = layout
+    if parts.communicates:  # the GNN's radius (CoHet's neighbourhoods' too)
+        model_config["comm_radius"] = run.policy.radius(run.scenario)
     specs = {aid: RLModuleSpec(module_class=parts.agent_module, model_config=model_config)
              for aid in agents}
     if run.intrinsic:

@@ -172,7 +172,7 @@ def export_agent(checkpoint: str | Path, agent: str, out: str | Path) -> Export:
         "action_dim": int(space.shape[0]),
         "position": [layout.obs_dim, layout.obs_dim + layout.pos_dim],
         "velocity": [layout.obs_dim + layout.pos_dim, layout.size],
-        "comm_radius": float(module.comm_radius),
+        "comm_radius": None if module.comm_radius is None else float(module.comm_radius),
         "action_low": space.low.tolist(), "action_high": space.high.tolist(),
         "normalize_actions": normalize, "clip_actions": clip,
         "checkpoint": path.name,

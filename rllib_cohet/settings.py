@@ -236,11 +236,6 @@ class Section:
         check_keys(data, cls.specs(), f"{cls.SECTION}.")
         return cls(**data, **derived)
 
-    def given(self) -> dict[str, Any]:
-        """The settable fields that differ from their defaults."""
-        defaults = self.defaults()
-        return {k: getattr(self, k) for k in defaults if getattr(self, k) != defaults[k]}
-
     def _require(self, ok: bool, key: str, what: str) -> None:
         if not ok:
             raise ExperimentError(
@@ -270,11 +265,17 @@ class EnvSettings(Section):
     device: str = setting("cpu", TEXT, "our choice: VMAS on the CPU (torch device name)")
     scenario: str = "navigation"
     seed: int | None = None
+    #: The keys a file or caller gave (``env_config`` holds those, as given).
+    given_keys: tuple[str, ...] = field(default=(), compare=False, repr=False)
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any] | None, **derived: Any) -> EnvSettings:
+        return super().from_mapping(data, given_keys=tuple(data or ()), **derived)
 
     @classmethod
     def from_env_config(cls, env_config: Mapping[str, Any]) -> EnvSettings:
         """The settings from an RLlib ``env_config`` dict (every field may be given)."""
-        valid = [f.name for f in dataclasses.fields(cls)]
+        valid = [f.name for f in dataclasses.fields(cls) if f.name != "given_keys"]
         unknown = sorted(set(env_config) - set(valid))
         if unknown:
             raise ExperimentError(
@@ -285,8 +286,8 @@ class EnvSettings(Section):
         return settings
 
     def env_config(self) -> dict[str, Any]:
-        """The ``env_config`` dict: the scenario and what differs from the defaults."""
-        return {"scenario": self.scenario, **self.given()}
+        """The ``env_config`` dict: the scenario and the keys that were given."""
+        return {"scenario": self.scenario, **{k: getattr(self, k) for k in self.given_keys}}
 
 
 #: Communication radius of the GNN (and of CoHet's neighbourhoods) per scenario. Our choice:
