@@ -43,7 +43,7 @@ def test_plan_covers_tables_1_and_3_through_the_user_configs(reproduce, tmp_path
     assert "--num-samples" in cmd and cmd[cmd.index("--num-samples") + 1] == "2"
     assert "config.lr=0.0003" in cmd and "runner.seed=0" in cmd
     t3 = [j for j in jobs if j.name.startswith("navigation_team n=")]
-    assert [j.overrides[-1] for j in t3][-1] == "cohet.scenario_kwargs.n_agents=16"
+    assert [j.overrides[-1] for j in t3][-1] == "environment.scenario_kwargs.n_agents=16"
     assert reproduce.command(t3[0], args, "resume")[-3:] == ["--resume", "--num-cpus", "1"]
 
 

@@ -3,6 +3,6 @@
 # base/flocking.yaml and base/common.yaml.
 reference_flocking_hetgppo:
   base: base/flocking.yaml
-  cohet:
-    variant: hetgppo  # this file's variant
+  variant: hetgppo  # this file's variant
+  policy:
     comm_radius: 0.75  # authors' late flocking script

@@ -3,5 +3,4 @@
 # base/flocking.yaml and base/common.yaml.
 reference_flocking_ippo:
   base: base/flocking.yaml
-  cohet:
-    variant: ippo  # this file's variant
+  variant: ippo  # this file's variant

@@ -3,5 +3,4 @@
 # base/flocking_cohet.yaml and base/common.yaml.
 reference_flocking_team:
   base: base/flocking_cohet.yaml
-  cohet:
-    variant: cohet_team  # this file's variant
+  variant: cohet_team  # this file's variant

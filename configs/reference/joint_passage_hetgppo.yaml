@@ -3,6 +3,6 @@
 # base/joint_passage.yaml and base/common.yaml.
 reference_joint_passage_hetgppo:
   base: base/joint_passage.yaml
-  cohet:
-    variant: hetgppo  # this file's variant
+  variant: hetgppo  # this file's variant
+  policy:
     comm_radius: 0.75  # authors' late joint passage script

@@ -3,5 +3,4 @@
 # base/joint_passage.yaml and base/common.yaml.
 reference_joint_passage_ippo:
   base: base/joint_passage.yaml
-  cohet:
-    variant: ippo  # this file's variant
+  variant: ippo  # this file's variant

@@ -3,5 +3,4 @@
 # base/joint_passage_cohet.yaml and base/common.yaml.
 reference_joint_passage_self:
   base: base/joint_passage_cohet.yaml
-  cohet:
-    variant: cohet_self  # this file's variant
+  variant: cohet_self  # this file's variant

@@ -3,5 +3,4 @@
 # base/joint_passage_cohet.yaml and base/common.yaml.
 reference_joint_passage_team:
   base: base/joint_passage_cohet.yaml
-  cohet:
-    variant: cohet_team  # this file's variant
+  variant: cohet_team  # this file's variant

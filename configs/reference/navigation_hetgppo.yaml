@@ -3,6 +3,6 @@
 # base/navigation.yaml and base/common.yaml.
 reference_navigation_hetgppo:
   base: base/navigation.yaml
-  cohet:
-    variant: hetgppo  # this file's variant
+  variant: hetgppo  # this file's variant
+  policy:
     comm_radius: 0.75  # authors' late navigation script

@@ -3,5 +3,4 @@
 # base/navigation.yaml and base/common.yaml.
 reference_navigation_ippo:
   base: base/navigation.yaml
-  cohet:
-    variant: ippo  # this file's variant
+  variant: ippo  # this file's variant

@@ -3,5 +3,4 @@
 # base/navigation_cohet.yaml and base/common.yaml.
 reference_navigation_self:
   base: base/navigation_cohet.yaml
-  cohet:
-    variant: cohet_self  # this file's variant
+  variant: cohet_self  # this file's variant

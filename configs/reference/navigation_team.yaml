@@ -3,5 +3,4 @@
 # base/navigation_cohet.yaml and base/common.yaml.
 reference_navigation_team:
   base: base/navigation_cohet.yaml
-  cohet:
-    variant: cohet_team  # this file's variant
+  variant: cohet_team  # this file's variant

@@ -3,6 +3,6 @@
 # base/reverse_transport.yaml and base/common.yaml.
 reference_reverse_transport_hetgppo:
   base: base/reverse_transport.yaml
-  cohet:
-    variant: hetgppo  # this file's variant
+  variant: hetgppo  # this file's variant
+  policy:
     comm_radius: 0.75  # authors' late reverse transport script

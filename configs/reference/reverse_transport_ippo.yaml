@@ -3,5 +3,4 @@
 # base/reverse_transport.yaml and base/common.yaml.
 reference_reverse_transport_ippo:
   base: base/reverse_transport.yaml
-  cohet:
-    variant: ippo  # this file's variant
+  variant: ippo  # this file's variant

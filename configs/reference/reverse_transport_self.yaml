@@ -3,5 +3,4 @@
 # base/reverse_transport_cohet.yaml and base/common.yaml.
 reference_reverse_transport_self:
   base: base/reverse_transport_cohet.yaml
-  cohet:
-    variant: cohet_self  # this file's variant
+  variant: cohet_self  # this file's variant

@@ -3,6 +3,6 @@
 # base/sampling.yaml and base/common.yaml.
 reference_sampling_hetgppo:
   base: base/sampling.yaml
-  cohet:
-    variant: hetgppo  # this file's variant
+  variant: hetgppo  # this file's variant
+  policy:
     comm_radius: 0.5  # authors' late sampling script

@@ -3,5 +3,4 @@
 # base/sampling.yaml and base/common.yaml.
 reference_sampling_ippo:
   base: base/sampling.yaml
-  cohet:
-    variant: ippo  # this file's variant
+  variant: ippo  # this file's variant

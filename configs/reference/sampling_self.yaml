@@ -3,5 +3,4 @@
 # base/sampling_cohet.yaml and base/common.yaml.
 reference_sampling_self:
   base: base/sampling_cohet.yaml
-  cohet:
-    variant: cohet_self  # this file's variant
+  variant: cohet_self  # this file's variant

@@ -3,5 +3,4 @@
 # base/sampling_cohet.yaml and base/common.yaml.
 reference_sampling_team:
   base: base/sampling_cohet.yaml
-  cohet:
-    variant: cohet_team  # this file's variant
+  variant: cohet_team  # this file's variant

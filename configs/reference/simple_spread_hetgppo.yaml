@@ -3,6 +3,6 @@
 # base/simple_spread.yaml and base/common.yaml.
 reference_simple_spread_hetgppo:
   base: base/simple_spread.yaml
-  cohet:
-    variant: hetgppo  # this file's variant
+  variant: hetgppo  # this file's variant
+  policy:
     comm_radius: 0.45  # authors' late simple spread script

@@ -3,5 +3,4 @@
 # base/simple_spread.yaml and base/common.yaml.
 reference_simple_spread_ippo:
   base: base/simple_spread.yaml
-  cohet:
-    variant: ippo  # this file's variant
+  variant: ippo  # this file's variant

@@ -3,5 +3,4 @@
 # base/simple_spread_cohet.yaml and base/common.yaml.
 reference_simple_spread_self:
   base: base/simple_spread_cohet.yaml
-  cohet:
-    variant: cohet_self  # this file's variant
+  variant: cohet_self  # this file's variant

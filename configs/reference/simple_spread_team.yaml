@@ -3,5 +3,4 @@
 # base/simple_spread_cohet.yaml and base/common.yaml.
 reference_simple_spread_team:
   base: base/simple_spread_cohet.yaml
-  cohet:
-    variant: cohet_team  # this file's variant
+  variant: cohet_team  # this file's variant

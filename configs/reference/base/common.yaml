@@ -24,11 +24,13 @@ config:
   minibatch_size: 4096  # authors' scripts
   # 60000 / 300 = 200 steps per sub-env: one whole episode each per iteration, as their
   # batches were made of complete 200-step episodes.
+runner:
   num_envs_per_env_runner: 300  # our choice, for whole episodes
 
-cohet:
+environment:
   max_steps: 200  # authors' scripts (200-step episodes; also the project's default)
   heterogeneity: none  # authors' scripts: no agent is made physically different
+policy:
   model_config:
     critic: separate  # authors' late scripts: a separate GNN and decoder for the value
     node_velocity: true  # authors' code keeps the agent's own velocity in x_i

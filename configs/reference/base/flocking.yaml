@@ -11,12 +11,13 @@ config:
   entropy_coeff: 0.0  # authors' late flocking script
   grad_clip: 40  # authors' late flocking script
 
-cohet:
+environment:
   scenario_kwargs:
     n_agents: 4  # authors' late flocking script
     n_obstacles: 5  # authors' late flocking script
     min_dist_between_entities: 0.10  # authors' late flocking script
     dist_shaping_factor: 1  # authors' late flocking script
     collision_reward: -0.05  # authors' late flocking script
+policy:
   model_config:
     activation: tanh  # authors' late flocking script

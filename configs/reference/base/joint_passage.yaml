@@ -12,7 +12,7 @@ config:
   entropy_coeff: 0.0  # authors' late joint passage script
   grad_clip: 40  # authors' late joint passage script
 
-cohet:
+environment:
   scenario_kwargs:
     fixed_passage: true  # authors' late joint passage script
     n_passages: 1  # authors' late joint passage script
@@ -30,5 +30,6 @@ cohet:
     all_passed_rot: true  # authors' late joint passage script
     obs_noise: 0.0001  # authors' late joint passage script
     use_controller: false  # authors' late joint passage script
+policy:
   model_config:
     activation: tanh  # authors' late joint passage script

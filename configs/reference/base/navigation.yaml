@@ -9,7 +9,7 @@ config:
   entropy_coeff: 0.01  # authors' late navigation script
   grad_clip: null  # authors' late navigation script (no clipping)
 
-cohet:
+environment:
   scenario_kwargs:
     n_agents: 4  # authors' late navigation script
     lidar_range: 0.75  # authors' late navigation script
@@ -19,5 +19,6 @@ cohet:
     final_reward: 0.1  # authors' late navigation script
     agent_collision_penalty: -0.5  # authors' late navigation script
     observe_all_goals: false  # authors' late navigation script
+policy:
   model_config:
     activation: relu  # authors' late navigation script

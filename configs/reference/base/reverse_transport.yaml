@@ -10,11 +10,12 @@ config:
   entropy_coeff: 0.01  # authors' late reverse transport script
   grad_clip: null  # authors' late reverse transport script (no clipping)
 
-cohet:
+environment:
   scenario_kwargs:
     n_agents: 8  # authors' late reverse transport script
     package_width: 1.0  # authors' late reverse transport script
     package_length: 0.5  # authors' late reverse transport script
     package_mass: 10  # authors' late reverse transport script
+policy:
   model_config:
     activation: relu  # authors' late reverse transport script

@@ -2,8 +2,9 @@
 # Included by <scenario>_team.yaml and <scenario>_self.yaml.
 base: reverse_transport.yaml
 
-cohet:
+policy:
   comm_radius: 0.75  # authors' late reverse transport script (the GNN's and N_i's)
+intrinsic:
   error: mse  # authors' scripts: mean squared error over the observation dims
   beta: 100  # authors' late reverse transport script
   # plain: r_ext + beta r_int; their 'average' weighting (a bug) is left out

@@ -9,10 +9,11 @@ config:
   entropy_coeff: 0.0  # authors' late sampling script
   grad_clip: 40  # authors' late sampling script
 
-cohet:
+environment:
   scenario_kwargs:
     n_agents: 3  # authors' late sampling script
     lidar_range: 0.75  # authors' late sampling script
     # shared_rew: the VMAS default (true), as in the authors' late sampling script
+policy:
   model_config:
     activation: tanh  # authors' late sampling script

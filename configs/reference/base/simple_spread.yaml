@@ -11,9 +11,10 @@ config:
   entropy_coeff: 0.01  # authors' late simple spread script
   grad_clip: null  # authors' late simple spread script (no clipping)
 
-cohet:
+environment:
   scenario_kwargs:
     n_agents: 3  # authors' late simple spread script
     obs_agents: true  # authors' late simple spread script
+policy:
   model_config:
     activation: relu  # authors' late simple spread script
