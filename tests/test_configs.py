@@ -197,8 +197,9 @@ def test_every_setting_has_one_owner_a_default_and_a_source():
 def test_old_keys_still_load_where_they_live_now(tmp_path: Path):
     old = tmp_path / "old.yaml"
     old.write_text("old:\n  env: sampling\n  run: PPO\n  config: {seed: 3, "
-                   "num_envs_per_env_runner: 4, restart_failed_env_runners: false}\n  cohet: {variant: cohet_self, beta: 0.2,"
-                   " max_steps: 50, model_config: {z_dim: 8}, policy: ippo}\n")
+                   "num_envs_per_env_runner: 4, restart_failed_env_runners: false}\n"
+                   "  cohet: {variant: cohet_self, beta: 0.2, max_steps: 50, "
+                   "model_config: {z_dim: 8}, policy: ippo}\n")
     exp = load_experiment(old, ["cohet.dynamics_lr=0.01"])
     s = exp.settings
     assert (s.variant, s.policy.name, s.intrinsic.beta, s.intrinsic.dynamics_lr) == (

@@ -3,7 +3,8 @@
 :func:`build_config` imports RLlib (it does not start Ray) and calls
 :func:`rllib_cohet.config.build_ppo_config` with the experiment's settings. Its errors (an
 unknown variant, policy or model key, a setting the variant does not use; the scenario, its
-kwargs and heterogeneity, checked by building it once) and ``PPOConfig.validate()``'s come back as :class:`ExperimentError` s prefixed with the file.
+kwargs and heterogeneity, checked by building it once) and ``PPOConfig.validate()``'s come
+back as :class:`ExperimentError` s prefixed with the file.
 """
 
 from __future__ import annotations
