@@ -56,7 +56,8 @@ def test_every_vmas_scenario_builds_steps_and_truncates(scenario):
         return
     info = probe_scenario(config)
     assert info.layout.state_prefix == (scenario not in WHOLE_OBS)
-    ppo = build_ppo_config(scenario, **env)  # agents and layout from the scenario
+    ppo = build_ppo_config(scenario, scenario_kwargs=env["scenario_kwargs"],
+                           max_steps=3)  # agents and layout from the scenario
     specs = ppo.rl_module_spec.rl_module_specs
     assert sorted(specs) == [f"agent_{k}" for k in range(info.n_agents)]
     assert specs["agent_0"].model_config["obs_layout"]["state_prefix"] == info.layout.state_prefix
