@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from typing import Any
 
 from ray.rllib.algorithms.ppo import PPOConfig
-from ray.rllib.algorithms.ppo.torch.ppo_torch_learner import PPOTorchLearner
 from ray.rllib.core.learner.learner import Learner
 from ray.rllib.core.rl_module.default_model_config import DefaultModelConfig
 from ray.rllib.core.rl_module.multi_rl_module import MultiRLModule, MultiRLModuleSpec
@@ -28,6 +27,7 @@ from rllib_cohet.envs.vmas_batch import VmasConfig, agent_ids
 from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
 from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
 from rllib_cohet.learners.cohet_learner import COHET_LEARNERS
+from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID, CoHetDynamicsModule
 from rllib_cohet.rl_modules.hetgppo_agent_module import (
@@ -76,7 +76,7 @@ POLICIES: dict[str, PolicyParts] = {
                            _HETGPPO_KEYS, joint=True, communicates=True),
     "ippo": PolicyParts(IPPOAgentModule, IPPOMultiRLModule, HetGPPOLearner, _HETGPPO_KEYS,
                         joint=True, communicates=False),
-    "ippo_mlp": PolicyParts(None, MultiRLModule, PPOTorchLearner, _MLP_KEYS,
+    "ippo_mlp": PolicyParts(None, MultiRLModule, FastPPOTorchLearner, _MLP_KEYS,
                             joint=False, communicates=False),
 }
 
@@ -118,7 +118,8 @@ def build_ppo_config(
         # What the run is, readable from Tune's params.json (rllib_cohet.runs labels plots).
         "rllib_cohet": {"variant": run.variant, "policy": run.policy.name},
     }
-    steps_per_runner = ppo.train_batch_size_per_learner / max(1, runner.num_env_runners)
+    total_batch = ppo.train_batch_size_per_learner * max(1, runner.num_learners)
+    steps_per_runner = total_batch / max(1, runner.num_env_runners)
     fragment = max(1, math.ceil(steps_per_runner / runner.num_envs_per_env_runner))
     config = (
         PPOConfig()
@@ -135,7 +136,8 @@ def build_ppo_config(
             multi_rl_module_class=parts.multi_module, rl_module_specs=module_specs,
             model_config={"agent_ids": list(agents)} if parts.joint else None))
         .training(**ppo.training())
-        .learners(num_learners=0, num_gpus_per_learner=runner.num_gpus_per_learner,
+        .learners(num_learners=runner.num_learners,
+                  num_gpus_per_learner=runner.num_gpus_per_learner,
                   learner_class=COHET_LEARNERS[parts.learner] if run.intrinsic else parts.learner,
                   learner_config_dict=learner_config)
         .fault_tolerance(**dataclasses.asdict(run.fault_tolerance))

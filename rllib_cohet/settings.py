@@ -406,6 +406,9 @@ class RunnerSettings(Section):
         "our choice: VmasEnvRunner (one joint forward per step); 'stock': RLlib's runner")
     num_env_runners: int = setting(0, integer(0), "our choice: sample in the driver")
     num_envs_per_env_runner: int = setting(60, integer(1), "our choice: 60 VMAS sub-envs")
+    num_learners: int = setting(
+        0, integer(0), "RLlib default: one local learner; >= 1: remote learners, data-parallel "
+        "(gradients averaged, rllib_cohet.learners.gradient_all_reduce)")
     num_gpus_per_learner: float = setting(0, number(0), "RLlib default")
     seed: int | None = setting(None, optional(integer(0)), "RLlib default (unseeded)")
     callbacks: Any = setting(

@@ -113,4 +113,4 @@ def test_half_a_learner_is_refused(tmp_path):
                           env=ENV, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
-        f"rllib: error: {path}: config.num_learners must be an integer >= 0, got 0.5 (float)"]
+        f"rllib: error: {path}: runner.num_learners must be an integer >= 0, got 0.5 (float)"]

@@ -110,8 +110,6 @@ MANAGED_CONFIG_KEYS: dict[str, str] = {
     "_enable_new_api_stack": "the new API stack is always on here; remove it",
     "api_stack": "the new API stack is always on here; remove it",
     "learner_class": "the variant (variant:) chooses the learner; remove it",
-    "num_learners": "one local learner only (docs/design.md: DDP around each agent's "
-    "module breaks the joint GNN forward)",
 }
 
 #: ``checkpoint_config:`` keys (``ray.tune.CheckpointConfig`` arguments).
