@@ -562,7 +562,7 @@ class RunSettings:
         beta=0.1, max_steps=50, seed=0, lr=1e-4)``.
         """
         owner = {key: name for name, section in cls.SECTIONS.items()
-                 for key in section.specs()}
+                 for key in section.specs() if (name, key) != ("policy", "name")}
         owner["policy"] = "policy"
         sections: dict[str, dict[str, Any]] = {}
         for key, value in settings.items():

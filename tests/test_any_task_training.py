@@ -27,7 +27,7 @@ def test_one_small_iteration_outside_the_paper(ray_session, scenario, n_agents, 
     config = build_ppo_config(
         scenario, variant, **{"max_steps": 10}, num_envs_per_env_runner=4,
         **TINY, model_config=SMALL_NET, seed=0,
-        **({"cohet": {"dynamics_hidden": 16}} if variant == "cohet_team" else {}),
+        **({"dynamics_hidden": 16} if variant == "cohet_team" else {}),
     )
     algo = config.build_algo()
     result = algo.train()

@@ -74,7 +74,7 @@ def run(ray_session, tmp_path_factory):
         obs = batch.reset(seed=5)
         joint = runner.module
         for t in range(10):  # the joint forward, deterministic, as the runner acts
-            _, to_env, _ = runner._act(obs, explore=False, random_actions=False, t=t)
+            _, to_env, _ = runner.act(obs, explore=False, random_actions=False, t=t)
             obs_seen.append(obs.clone())
             actions.append(to_env)
             z = torch.stack([joint[a].embed(obs[:, k]) for k, a in enumerate(joint.agent_ids)],
