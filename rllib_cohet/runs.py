@@ -141,18 +141,40 @@ def _flatten(result: dict, prefix: str = "") -> dict[str, float]:
     return flat
 
 
+def _without_redone_iterations(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Keeps the last row of each training iteration.
+
+    A resumed trial (``rllib train --resume``) redoes the iterations since the checkpoint it
+    restarts from, and Tune appends their results to the same files: such an iteration has
+    two rows, and the later one is the one the continued run builds on.
+    """
+    iterations = columns.get(ITERATION)
+    if iterations is None:
+        return columns
+    last = {float(it): row for row, it in enumerate(iterations) if it == it}
+    keep = sorted(set(last.values()) | {r for r, it in enumerate(iterations) if it != it})
+    if len(keep) == len(iterations):
+        return columns
+    return {name: values[keep] for name, values in columns.items()}
+
+
 def columns_from_result_json(text: str) -> dict[str, np.ndarray]:
-    """Tune's ``result.json`` text (one JSON result per line) -> columns (NaN where absent)."""
+    """Tune's ``result.json`` text (one JSON result per line) -> columns (NaN where absent).
+
+    One row per training iteration (a resumed trial's redone iterations: the later row).
+    """
     rows = [_flatten(json.loads(line)) for line in text.splitlines() if line.strip()]
     names = sorted({k for row in rows for k in row})
-    return {n: np.array([row.get(n, math.nan) for row in rows]) for n in names}
+    columns = {n: np.array([row.get(n, math.nan) for row in rows]) for n in names}
+    return _without_redone_iterations(columns)
 
 
 def _columns_from_progress_csv(path: Path) -> dict[str, np.ndarray]:
     with path.open(newline="") as f:
         rows = list(csv.DictReader(f))
     names = list(rows[0]) if rows else []
-    return {n: np.array([_float(r.get(n) or "") for r in rows]) for n in names}
+    columns = {n: np.array([_float(r.get(n) or "") for r in rows]) for n in names}
+    return _without_redone_iterations(columns)
 
 
 def run_from_record(path: str | Path, columns: dict[str, np.ndarray], params: dict) -> Run:

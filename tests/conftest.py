@@ -1,10 +1,17 @@
-"""Shared fixtures. Torch is pinned to one thread before anything imports it."""
+"""Shared fixtures. Torch is pinned to one thread and Ray's workers to normal priority
+before anything imports them."""
 
 import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 os.environ.setdefault("RAY_DEDUP_LOGS", "0")
+# Ray starts its worker processes (every actor: Tune trials, EnvRunners) at nice 15, which
+# gives them about 3% of a core beside any normal-priority process that keeps a core busy:
+# the suite's Ray work would run ~30x slower on a busy machine instead of ~3x. Every Ray
+# the suite starts (ray.init here, `rllib train` and `ray start` in subprocesses, which
+# inherit this) runs its workers at the normal priority instead.
+os.environ.setdefault("RAY_worker_niceness", "0")
 
 import pytest  # noqa: E402
 import torch  # noqa: E402

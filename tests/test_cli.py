@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from waiting import run
 
 # Imported here, outside any capsys capture: Ray and RLlib bind their log handlers to
 # sys.stderr on import, and one bound to a test's (later closed) capture stream would print
@@ -29,10 +30,10 @@ ENV = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "RAY_DEDUP_
 def smoke_run(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
     """``python -m rllib_cohet.cli train -f configs/smoke.yaml`` for one iteration."""
     storage = tmp_path_factory.mktemp("results")
-    proc = subprocess.run(
+    proc = run(
         [sys.executable, "-m", "rllib_cohet.cli", "train", "-f", str(SMOKE),
          "--stop", '{"training_iteration": 1}', "--storage-path", str(storage)],
-        cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=240,
+        cwd=ROOT, env=ENV,
     )
     return proc, storage
 
@@ -302,8 +303,7 @@ def test_subprocess_error_is_one_line_and_never_imports_ray(tmp_path):
         "import sys; from rllib_cohet.cli import main; rc = main(sys.argv[1:]); "
         "print(sorted(m for m in sys.modules if m.split('.')[0] == 'ray')); sys.exit(rc)"
     )
-    proc = subprocess.run([sys.executable, "-c", code, "train", "-f", str(path)],
-                          env=ENV, capture_output=True, text=True, timeout=60)
+    proc = run([sys.executable, "-c", code, "train", "-f", str(path)], env=ENV)
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines() == [
         f"rllib: error: {path}: config.num_sgd_iter is an old-API-stack key that RLlib's new "

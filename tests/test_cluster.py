@@ -17,16 +17,15 @@ import math
 import os
 import re
 import shutil
-import signal
 import socket
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import pytest
 import yaml
+from waiting import kill_group, run, wait_for
 
 ROOT = Path(__file__).resolve().parent.parent
 CLUSTER_YAMLS = sorted((ROOT / "tune_experiments" / "cluster").glob("*.yaml"))
@@ -79,12 +78,12 @@ def _free_ports(n: int) -> list[int]:
     return ports
 
 
-@contextlib.contextmanager
-def _ray_head(env: dict[str, str]):
-    """A Ray head on 127.0.0.1, private ports and temp dir; yields (dashboard URL, GCS)."""
-    temp_dir = tempfile.mkdtemp(prefix="rc_head_", dir="/tmp")  # short: socket paths
+def _start_head(temp_dir: str, env: dict[str, str]) -> tuple[subprocess.Popen, str, int]:
+    """``ray start --head --block`` on free ports; returns the process, dashboard URL, GCS port."""
     gcs, dash, client, agent, metrics, node_mgr, obj_mgr, rt_env = _free_ports(8)
-    worker_lo = 20000 + (os.getpid() % 200) * 100
+    # Worker ports below the kernel's ephemeral range (32768 and up), where the ports above
+    # and every outgoing connection come from, so the two cannot collide.
+    worker_lo = 20000 + (os.getpid() % 120) * 100
     head = subprocess.Popen(
         [RAY, "start", "--head", "--block", "--node-ip-address=127.0.0.1",
          f"--port={gcs}", "--dashboard-host=127.0.0.1", f"--dashboard-port={dash}",
@@ -96,28 +95,46 @@ def _ray_head(env: dict[str, str]):
          "--disable-usage-stats"],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
     )
-    url = f"http://127.0.0.1:{dash}"
+    return head, f"http://127.0.0.1:{dash}", gcs
+
+
+def _stop_head(head: subprocess.Popen, temp_dir: str) -> None:
+    """SIGKILL to the head's process group and to anything else naming its temp dir.
+
+    A throwaway head needs no graceful stop (``ray start --block`` takes over 20 s to
+    handle SIGTERM), and a bare ``ray stop`` would stop every Ray on the machine.
+    """
+    kill_group(head)
+    subprocess.run(["pkill", "-9", "-f", temp_dir], check=False)
+    shutil.rmtree(temp_dir, ignore_errors=True)
+
+
+@contextlib.contextmanager
+def _ray_head(env: dict[str, str]):
+    """A Ray head on 127.0.0.1, private ports and temp dir; yields (dashboard URL, GCS)."""
+    for attempt in range(3):
+        temp_dir = tempfile.mkdtemp(prefix="rc_head_", dir="/tmp")  # short: socket paths
+        head, url, gcs = _start_head(temp_dir, env)
+
+        def job_api_up() -> bool:
+            probe = run([RAY, "job", "list", "--address", url], env=env)  # noqa: B023
+            return probe.returncode == 0
+
+        try:
+            wait_for(job_api_up, "answer from the head's job API", poll_s=2,
+                     alive=lambda: head.poll() is None)  # noqa: B023
+            break
+        except AssertionError:
+            exited = head.poll() is not None
+            _stop_head(head, temp_dir)
+            # A port picked above can be taken by another process before Ray binds it;
+            # then `ray start` exits. Try again with new ports.
+            if not exited or attempt == 2:
+                raise
     try:
-        deadline = time.time() + 90
-        while time.time() < deadline:
-            assert head.poll() is None, "ray start --head exited"
-            probe = subprocess.run([RAY, "job", "list", "--address", url], env=env,
-                                   capture_output=True, text=True)
-            if probe.returncode == 0:
-                break
-            time.sleep(2)
-        else:
-            pytest.fail("the head's job API did not come up within 90 s")
         yield url, f"127.0.0.1:{gcs}"
     finally:
-        os.killpg(head.pid, signal.SIGTERM)
-        try:
-            head.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(head.pid, signal.SIGKILL)
-        # Anything the head started outside its process group still names its temp dir.
-        subprocess.run(["pkill", "-9", "-f", temp_dir], check=False)
-        shutil.rmtree(temp_dir, ignore_errors=True)
+        _stop_head(head, temp_dir)
 
 
 def _head_env(**changes: str) -> dict[str, str]:
@@ -147,15 +164,15 @@ def test_ray_job_submit_runs_a_beta_search_on_a_real_head(head_node, tmp_path: P
            # in iteration 2, so iteration 1's result has no return (as with the paper's
            # 200-step episodes), and the table must still find it.
            "--set", "cohet.max_steps=100"]
-    deadline = time.time() + 120
-    while True:
-        submit = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+
+    def submitted():
+        submit = run(cmd, env=env)
         out = submit.stdout + submit.stderr
         # The job API answers before the head's job agent is registered (a loaded machine:
         # seconds later). Such a refused request creates no job; try again.
-        if "No available agent to submit job" not in out or time.time() > deadline:
-            break
-        time.sleep(3)
+        return None if "No available agent to submit job" in out else (submit, out)
+
+    submit, out = wait_for(submitted, "job agent on the head", poll_s=3)
     assert submit.returncode == 0, out[-4000:]
     assert re.search(r"Job 'raysubmit_\w+' succeeded", out), out[-2000:]
     folder = storage / "smoke_beta_search"
@@ -194,14 +211,15 @@ def test_ray_submit_with_local_yaml_runs_the_venvs_python(tmp_path: Path):
     assert later, "local.yaml: the setup command that puts the venv on PATH is missing"
     for _ in range(2):  # `ray up` reruns setup commands on every update: idempotent
         for command in later:
-            subprocess.run(["bash", "-c", command], env=node_env, check=True, timeout=30)
+            setup = run(["bash", "-c", command], env=node_env)
+            assert setup.returncode == 0, setup.stderr[-2000:]
     assert (home / ".bashrc").read_text().count("rllib-cohet-venv/bin") == 1
     shutil.copy(ROOT / "tune_experiments" / "beta_search.py", home / "beta_search.py")
     storage = tmp_path / "results"
     # Ray 2.61 starts a head only with an auth token in ~/.ray: a new one for this home
     # (printed on stdout, which is discarded).
-    subprocess.run([RAY, "get-auth-token", "--generate"], env=_head_env(HOME=str(home)),
-                   check=True, capture_output=True, timeout=60)
+    token = run([RAY, "get-auth-token", "--generate"], env=_head_env(HOME=str(home)))
+    assert token.returncode == 0, token.stderr[-2000:]
     with _ray_head(_head_env(HOME=str(home))) as (_, gcs):
         node_env["RAY_ADDRESS"] = gcs  # --ray-address auto finds this head, no other
         proc = _ray_submit_on_head(node_env, home, storage)
@@ -223,5 +241,4 @@ def _ray_submit_on_head(node_env: dict[str, str], home: Path, storage: Path):
     cmd = ("python ~/beta_search.py --ray-address auto --config configs/smoke.yaml --betas 0.5 "
            f"--seeds 1 --iterations 1 --storage-path {storage} "
            "&& python -c 'import sys; print(\"python:\", sys.prefix)'")
-    return subprocess.run(" ".join(_with_interactive(cmd)), shell=True, cwd=home,
-                          env=node_env, capture_output=True, text=True, timeout=600)
+    return run(" ".join(_with_interactive(cmd)), shell=True, cwd=home, env=node_env)

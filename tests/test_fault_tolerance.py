@@ -7,12 +7,13 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
+from waiting import kill_group, run, wait_for
 
 from rllib_cohet.config import build_ppo_config
+from rllib_cohet.runs import ITERATION, read_run
 from rllib_cohet.settings import FaultToleranceSettings
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -39,8 +40,6 @@ def test_unknown_fault_tolerance_key_is_an_error():
 
 
 def test_crashed_env_runner_is_restarted_and_training_goes_on(ray_session):
-    import ray
-
     config = build_ppo_config(
         "navigation", "cohet_team", num_env_runners=1, num_envs_per_env_runner=4, seed=0,
         **{"max_steps": 50}, **SMALL,
@@ -48,29 +47,55 @@ def test_crashed_env_runner_is_restarted_and_training_goes_on(ray_session):
         delay_between_env_runner_restarts_s=0.5,
     )
     algo = config.build_algo()
+    runners = algo.env_runner_group
+
+    def runner_pids() -> list[int]:
+        return runners.foreach_env_runner(lambda r: os.getpid(), local_env_runner=False)
+
+    def crash_on_next_sample(runner) -> None:  # local: Ray pickles it by value
+        """Makes ``runner``'s next ``sample()`` kill its own process, as a crashing env would."""
+
+        def crash(*args, **kwargs):
+            os.kill(os.getpid(), signal.SIGKILL)
+
+        runner.sample = crash  # this instance only: the restarted process builds a fresh one
+
     try:
         first = algo.train()
         assert first["fault_tolerance"]["num_healthy_workers"] == 1
-        (actor,) = algo.env_runner_group._worker_manager.actors().values()
-        # The EnvRunner process dies (SIGKILL); Ray may restart it (RLlib sets max_restarts).
-        ray.kill(actor, no_restart=False)
-        # Ray starts a new process for it; RLlib probes it back in at an iteration's start.
-        # Time-based, since a loaded machine takes longer to start a Python process.
-        restarts, results, deadline = 0, [], time.time() + 180
-        while time.time() < deadline:
+        (old_pid,) = runner_pids()
+        # The EnvRunner process dies in the middle of sampling (SIGKILL), so RLlib's sample
+        # request fails and it takes the runner out of service; Ray starts a new process for
+        # the actor (RLlib sets max_restarts). Killing the actor from outside instead races:
+        # a request sent once Ray knows of the restart waits for the new process and succeeds,
+        # and RLlib never sees a failure to count.
+        runners.foreach_env_runner(crash_on_next_sample, local_env_runner=False)
+        results = [algo.train()]
+        assert results[0]["fault_tolerance"]["num_healthy_workers"] == 0
+        assert results[0]["env_runners"]["num_env_steps_sampled_lifetime"] == 200
+
+        # At each iteration's start RLlib pings the runner (up to 30 s) and takes it back
+        # once the new process answers: wait for that iteration, however long the new
+        # process takes to start on a busy machine.
+        def restored():
+            if results[-1]["fault_tolerance"]["num_remote_worker_restarts"] >= 1:
+                return results[-1]
             results.append(algo.train())
-            restarts = results[-1]["fault_tolerance"]["num_remote_worker_restarts"]
-            if restarts and results[-1]["fault_tolerance"]["num_healthy_workers"] == 1:
-                break
-            time.sleep(1.0)
-        assert restarts >= 1, [r["fault_tolerance"] for r in results]
-        before = results[-1]["env_runners"]["num_env_steps_sampled_lifetime"]
+            return None
+
+        back = wait_for(restored, "restarted EnvRunner back in service", poll_s=0.2)
+        assert back["fault_tolerance"]["num_healthy_workers"] == 1
+        assert back["fault_tolerance"]["num_remote_worker_restarts"] == 1
+        (new_pid,) = runner_pids()
+        assert new_pid != old_pid
+        # The iteration that took it back sampled with it (the only runner) ...
+        assert back["env_runners"]["num_env_steps_sampled_lifetime"] == 400
         after = algo.train()
         assert after["fault_tolerance"]["num_healthy_workers"] == 1
-        # The restarted runner samples again, with the learner's current weights.
-        assert after["env_runners"]["num_env_steps_sampled_lifetime"] == before + 200
+        # ... and it samples again, with the learner's current weights.
+        assert after["env_runners"]["num_env_steps_sampled_lifetime"] == 600
         learner_w = algo.get_module("agent_0").state_dict()
-        runner_w = algo.env_runner_group.foreach_env_runner(
+        runner_w = runners.foreach_env_runner(
             lambda r: r.module["agent_0"].state_dict(), local_env_runner=False)[0]
         for key, value in runner_w.items():
             assert (learner_w[key].cpu().numpy() == value.cpu().numpy()).all(), key
@@ -83,49 +108,100 @@ def _rows(trial: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
-def test_killed_run_resumes_from_its_last_checkpoint(tmp_path):
+def _iteration(checkpoint: Path) -> int:
+    """checkpoint_00000k is the trial's (k+1)-th; with ``--checkpoint-freq 1``, iteration k+1."""
+    return int(checkpoint.name.split("_")[1]) + 1
+
+
+def _on_disk(trial: Path) -> dict[int, float]:
+    """{iteration: mtime} of the complete checkpoint folders in ``trial``."""
+    return {_iteration(c.parent): c.stat().st_mtime
+            for c in trial.glob("checkpoint_*/rllib_checkpoint.json")}
+
+
+def _recorded(exp_dir: Path) -> int | None:
+    """The iteration of the checkpoint that Tune's experiment state names for the one trial.
+
+    ``--resume`` restarts the trial from exactly this checkpoint (0: none recorded yet,
+    it restarts from scratch); ``None`` while there is no readable state yet.
+    """
+    from ray.tune import ExperimentAnalysis
+
+    try:
+        (trial,) = ExperimentAnalysis(str(exp_dir)).trials
+    except Exception:  # not written yet, or caught while Tune rewrites it
+        return None
+    return 0 if trial.checkpoint is None else _iteration(Path(trial.checkpoint.path))
+
+
+STOP = 20  # iterations; about 1 s each on a quiet machine
+
+
+def test_killed_run_resumes_from_the_last_checkpoint_tune_recorded(tmp_path):
     train = [sys.executable, "-m", "rllib_cohet.cli", "train", "-f", str(SMOKE),
              "--storage-path", str(tmp_path), "--num-cpus", "1"]
+    exp_dir = tmp_path / "smoke"
     proc = subprocess.Popen(
-        [*train, "--stop", '{"training_iteration": 20}', "--checkpoint-freq", "1",
+        [*train, "--stop", f'{{"training_iteration": {STOP}}}', "--checkpoint-freq", "1",
          "--set", "checkpoint_config.num_to_keep=null"],
         cwd=ROOT, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         start_new_session=True,
     )
-    deadline = time.time() + 180
-    trial = None
-    try:
-        while time.time() < deadline:
-            trials = list((tmp_path / "smoke").glob("smoke_*/progress.csv"))
-            if trials and len(_rows(trials[0].parent)) >= 3:
-                trial = trials[0].parent
-                break
-            assert proc.poll() is None, "training ended before it could be killed"
-            time.sleep(0.2)
-    finally:
-        os.killpg(proc.pid, signal.SIGKILL)  # the whole run: driver, Ray and its workers
-        proc.wait()
-    assert trial is not None, "no 3 iterations within 180 s"
-    checkpoints = sorted(trial.glob("checkpoint_*"))
-    done_before_kill = len(_rows(trial))
-    assert done_before_kill < 20
-    # checkpoint_00000k is the (k+1)-th; with --checkpoint-freq 1, iteration k+1.
-    last_checkpointed = int(checkpoints[-1].name.split("_")[1]) + 1
-    assert last_checkpointed >= done_before_kill - 1
+    seen = {"state": None, "recorded": None}
 
-    resumed = subprocess.run([*train, "--resume"], cwd=ROOT, env=ENV, capture_output=True,
-                             text=True, timeout=240)
+    def resumable_point():
+        """A trial with 3 iterations done and a checkpoint in Tune's experiment state."""
+        trials = list(exp_dir.glob("smoke_*/progress.csv"))
+        states = list(exp_dir.glob("experiment_state-*.json"))
+        if not trials or not states or len(_rows(trials[0].parent)) < 3:
+            return None
+        stat = states[0].stat()
+        version = (stat.st_mtime_ns, stat.st_size)
+        if seen["state"] != version:  # Tune rewrote its state (every ~10 s): read it
+            seen["recorded"] = _recorded(exp_dir)
+            if seen["recorded"] is not None:  # else caught mid-write: read it again
+                seen["state"] = version
+        return trials[0].parent if seen["recorded"] else None
+
+    try:
+        trial = wait_for(resumable_point, "3 iterations and a checkpoint in Tune's state",
+                         alive=lambda: proc.poll() is None)
+    finally:
+        kill_group(proc)  # SIGKILL to the whole run: driver, Ray and its workers
+    done = len(_rows(trial))
+    kept = _on_disk(trial)
+    recorded = _recorded(exp_dir)  # what --resume reads, as the kill left it
+    assert recorded is not None
+    last_on_disk = max(kept)
+    # A checkpoint follows its iteration's progress.csv row; Tune records it in its
+    # experiment state later (every ~10 s, README "Faults and resuming"), so the newest
+    # checkpoints on disk may be missing from the state.
+    assert 1 <= recorded <= last_on_disk <= done < STOP
+    assert last_on_disk >= done - 1
+    assert sorted(kept) == list(range(1, last_on_disk + 1))
+
+    resumed = run([*train, "--resume"], cwd=ROOT, env=ENV)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     rows = _rows(trial)
     iterations = [int(r["training_iteration"]) for r in rows]
     since_restore = [int(r["iterations_since_restore"]) for r in rows]
     restart = since_restore.index(1, 1)  # the first row of the resumed process
-    # It continued right after the last checkpoint, and ran to the stop criterion.
-    assert iterations[restart] == last_checkpointed + 1
-    assert iterations[-1] == 20
-    assert sorted(set(iterations)) == list(range(1, 21))
-    # Nothing completed and checkpointed before the kill was redone from scratch.
-    assert iterations[:restart] == list(range(1, restart + 1))
-    steps = {int(r["training_iteration"]): float(r["num_env_steps_sampled_lifetime"])
-             for r in rows}
-    assert steps[20] == 20 * 200
+    # The guarantee: the resumed run continues right after the checkpoint Tune recorded,
+    # so it redoes at most the iterations since then (none beyond the last on disk) ...
+    assert iterations[restart] == recorded + 1
+    assert recorded + 1 <= iterations[restart] <= last_on_disk + 1
+    assert iterations[:restart] == list(range(1, done + 1))
+    assert iterations[restart:] == list(range(recorded + 1, STOP + 1))
+    # ... keeps the checkpoints up to the recorded one untouched, writes the rest again,
+    # and runs to the stop criterion, with the lifetime counters of the restored checkpoint
+    # (the redone iterations are not counted twice).
+    final = _on_disk(trial)
+    assert sorted(final) == list(range(1, STOP + 1))
+    assert {k: final[k] for k in range(1, recorded + 1)} == {
+        k: kept[k] for k in range(1, recorded + 1)}
+    assert _recorded(exp_dir) == STOP
+    steps = [float(r["num_env_steps_sampled_lifetime"]) for r in rows[restart:]]
+    assert steps == [200.0 * k for k in range(recorded + 1, STOP + 1)]
+    # A redone iteration has two rows in result.json; `rllib plot` and the tables keep the
+    # later one.
+    assert read_run(trial).columns[ITERATION].tolist() == list(range(1, STOP + 1))

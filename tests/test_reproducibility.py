@@ -1,8 +1,9 @@
 """The same seed gives the same initial policies in every process (no hash-order effects)."""
 
 import os
-import subprocess
 import sys
+
+from waiting import run
 
 SCRIPT = """
 from rllib_cohet.config import build_ppo_config
@@ -16,7 +17,7 @@ def test_initial_weights_do_not_depend_on_the_string_hash_seed():
     outputs = []
     for hash_seed in ("1", "2", "3"):
         env = {**os.environ, "PYTHONHASHSEED": hash_seed, "OMP_NUM_THREADS": "1"}
-        out = subprocess.run([sys.executable, "-c", SCRIPT], env=env, capture_output=True,
-                             text=True, check=True).stdout.strip().splitlines()[-1]
-        outputs.append(out)
+        proc = run([sys.executable, "-c", SCRIPT], env=env)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        outputs.append(proc.stdout.strip().splitlines()[-1])
     assert len(set(outputs)) == 1, outputs

@@ -22,6 +22,7 @@ from rllib_cohet.runs import (
     DYNAMICS_LOSS,
     INTRINSIC_REWARD,
     INTRINSIC_REWARD_ADDED,
+    ITERATION,
     TEAM_RETURN,
     find_runs,
     read_run,
@@ -69,6 +70,21 @@ def test_returns_come_from_result_json_where_progress_csv_lacks_them(tmp_path: P
     (trial / "result.json").unlink()  # the fallback: progress.csv, as far as it goes
     fallback = read_run(trial)
     assert fallback.iterations == 4 and np.isnan(fallback.metric(TEAM_RETURN)).all()
+
+
+def test_a_resumed_trials_redone_iterations_count_once_with_their_later_row(tmp_path: Path):
+    """Killed after 3 iterations, resumed from iteration 2's checkpoint: Tune appends 3, 4."""
+    trial = write_trial(tmp_path / "e" / "t", "hetgppo", 0, [1.0, 2.0, 3.0])
+    resumed = write_trial(tmp_path / "e" / "r", "hetgppo", 0, [1.0, 2.0, 30.0, 40.0])
+    for name, first in (("result.json", 2), ("progress.csv", 3)):  # iteration 3's line
+        lines = (resumed / name).read_text().splitlines(keepends=True)
+        with (trial / name).open("a") as f:
+            f.writelines(lines[first:])
+    run = read_run(trial)
+    np.testing.assert_array_equal(run.columns[ITERATION], [1, 2, 3, 4])
+    np.testing.assert_allclose(run.metric(TEAM_RETURN), [1.0, 2.0, 30.0, 40.0])
+    (trial / "result.json").unlink()  # the progress.csv fallback does the same
+    np.testing.assert_array_equal(read_run(trial).columns[ITERATION], [1, 2, 3, 4])
 
 
 def test_missing_metric_is_nan_and_missing_folders_are_errors(tmp_path: Path):
