@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 from ray.rllib.callbacks.callbacks import RLlibCallback
+from waiting import run
 
 from rllib_cohet.config import build_ppo_config
 from rllib_cohet.envs.episode_callbacks import import_callbacks
@@ -123,11 +123,11 @@ def test_yaml_callbacks_log_a_custom_metric_into_result_json_and_tensorboard(tmp
     storage = tmp_path / "results"
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
            "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.run(
+    proc = run(
         [sys.executable, "-m", "rllib_cohet.cli", "train", "-f", str(ROOT / "configs" /
          "smoke.yaml"), "--stop", '{"training_iteration": 1}', "--storage-path", str(storage),
          "--set", "runner.callbacks=my_module.MyCallbacks", "--num-cpus", "1"],
-        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+        cwd=tmp_path, env=env)
     assert proc.returncode == 0, proc.stderr[-3000:]
     (trial,) = (storage / "smoke").glob("smoke_*")
     result = json.loads((trial / "result.json").read_text().splitlines()[-1])
@@ -141,11 +141,10 @@ def test_yaml_callbacks_log_a_custom_metric_into_result_json_and_tensorboard(tmp
 
 
 def test_a_callbacks_path_that_does_not_import_exits_2(tmp_path):
-    proc = subprocess.run(
+    proc = run(
         [sys.executable, "-m", "rllib_cohet.cli", "train", "-f", str(ROOT / "configs" /
          "smoke.yaml"), "--set", "config.callbacks=not_a_module.MyCallbacks"],
-        cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)}, capture_output=True,
-        text=True, timeout=120)
+        cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.returncode == 2
     (line,) = proc.stderr.strip().splitlines()
     assert line.startswith("rllib: error: ") and "runner.callbacks must be a dotted path " \

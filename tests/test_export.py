@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+import waiting
 
 # Outside any capsys capture (see test_cli.py): Ray binds log handlers on import.
 import rllib_cohet.train  # noqa: F401
@@ -98,9 +98,8 @@ def test_exported_agents_reproduce_the_joint_forward_without_ray(run, capsys):
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     script = folder / "robots.py"
     script.write_text(ROBOTS)
-    proc = subprocess.run([sys.executable, str(script), str(folder)], env={**env,
-                          "OMP_NUM_THREADS": "1"}, cwd=folder, capture_output=True, text=True,
-                          timeout=120)
+    proc = waiting.run([sys.executable, str(script), str(folder)],
+                       env={**env, "OMP_NUM_THREADS": "1"}, cwd=folder)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert proc.stdout.strip() == "[]"  # neither Ray nor rllib_cohet was imported
     rec, got = np.load(folder / "recorded.npz"), np.load(folder / "robots.npz")

@@ -168,17 +168,15 @@ def test_killed_run_resumes_from_the_last_checkpoint_tune_recorded(tmp_path):
                          alive=lambda: proc.poll() is None)
     finally:
         kill_group(proc)  # SIGKILL to the whole run: driver, Ray and its workers
+    # The trial's logs reach the storage path only with Tune's state (README "Faults and
+    # resuming"): `done` is the iterations logged there at the kill.
     done = len(_rows(trial))
-    kept = _on_disk(trial)
+    kept = _on_disk(trial)  # checkpoints are written there directly
     recorded = _recorded(exp_dir)  # what --resume reads, as the kill left it
     assert recorded is not None
-    last_on_disk = max(kept)
-    # A checkpoint follows its iteration's progress.csv row; Tune records it in its
-    # experiment state later (every ~10 s, README "Faults and resuming"), so the newest
-    # checkpoints on disk may be missing from the state.
-    assert 1 <= recorded <= last_on_disk <= done < STOP
-    assert last_on_disk >= done - 1
-    assert sorted(kept) == list(range(1, last_on_disk + 1))
+    # The state names a complete checkpoint, not always the newest one on disk.
+    assert 1 <= recorded <= max(kept) < STOP
+    assert sorted(kept) == list(range(1, max(kept) + 1))
 
     resumed = run([*train, "--resume"], cwd=ROOT, env=ENV)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
@@ -186,10 +184,9 @@ def test_killed_run_resumes_from_the_last_checkpoint_tune_recorded(tmp_path):
     iterations = [int(r["training_iteration"]) for r in rows]
     since_restore = [int(r["iterations_since_restore"]) for r in rows]
     restart = since_restore.index(1, 1)  # the first row of the resumed process
-    # The guarantee: the resumed run continues right after the checkpoint Tune recorded,
-    # so it redoes at most the iterations since then (none beyond the last on disk) ...
+    # The guarantee: the resumed run continues right after the checkpoint Tune recorded
+    # (so at most right after the last one on disk), redoing only the iterations since ...
     assert iterations[restart] == recorded + 1
-    assert recorded + 1 <= iterations[restart] <= last_on_disk + 1
     assert iterations[:restart] == list(range(1, done + 1))
     assert iterations[restart:] == list(range(recorded + 1, STOP + 1))
     # ... keeps the checkpoints up to the recorded one untouched, writes the rest again,
@@ -202,6 +199,9 @@ def test_killed_run_resumes_from_the_last_checkpoint_tune_recorded(tmp_path):
     assert _recorded(exp_dir) == STOP
     steps = [float(r["num_env_steps_sampled_lifetime"]) for r in rows[restart:]]
     assert steps == [200.0 * k for k in range(recorded + 1, STOP + 1)]
-    # A redone iteration has two rows in result.json; `rllib plot` and the tables keep the
-    # later one.
-    assert read_run(trial).columns[ITERATION].tolist() == list(range(1, STOP + 1))
+    # The logs: a redone iteration has two rows (`rllib plot` and the tables keep the later
+    # one); iterations are missing only between the logs' last copy and the recorded
+    # checkpoint (none, unless the kill came while Tune was copying its state and logs).
+    logged = sorted(set(iterations))
+    assert read_run(trial).columns[ITERATION].tolist() == logged
+    assert set(range(1, STOP + 1)) - set(logged) == set(range(done + 1, recorded + 1))

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import importlib.util
 import sys
-import time
+import types
 from pathlib import Path
 
 import pytest
 
+from rllib_cohet import progress
 from rllib_cohet.progress import RunsProgress, eta_s, format_duration, train_progress
 from rllib_cohet.train import IterationLine, TrialsDone
 
@@ -66,10 +67,12 @@ def test_iteration_line_shows_i_of_n_and_the_eta(capsys):
     assert "ETA" not in capsys.readouterr().out  # no stop, no budget
 
 
-def test_runs_progress_counts_only_this_process_for_the_rate():
+def test_runs_progress_counts_only_this_process_for_the_rate(monkeypatch):
     p = RunsProgress(12, label="runs", done=4)  # resumed: 4 finished before
     assert p.line() == "runs 4/12 done, ETA ?"
-    p.start_s = time.monotonic() - 100.0  # one run in 100 s, 7 left
+    # A fixed clock: on a busy machine, real time between two lines can shift the ETA.
+    monkeypatch.setattr(progress, "time", types.SimpleNamespace(monotonic=lambda: 1000.0))
+    p.start_s = 900.0  # one run in 100 s, 7 left
     assert p.finished() == "runs 5/12 done, ETA 11m40s"
 
 
