@@ -141,12 +141,13 @@ def test_killed_run_resumes_from_the_last_checkpoint_tune_recorded(tmp_path):
     train = [sys.executable, "-m", "rllib_cohet.cli", "train", "-f", str(SMOKE),
              "--storage-path", str(tmp_path), "--num-cpus", "1"]
     exp_dir = tmp_path / "smoke"
-    proc = subprocess.Popen(
-        [*train, "--stop", f'{{"training_iteration": {STOP}}}', "--checkpoint-freq", "1",
-         "--set", "checkpoint_config.num_to_keep=null"],
-        cwd=ROOT, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
+    log = tmp_path / "killed_run.log"
+    with log.open("w") as out:
+        proc = subprocess.Popen(
+            [*train, "--stop", f'{{"training_iteration": {STOP}}}', "--checkpoint-freq", "1",
+             "--set", "checkpoint_config.num_to_keep=null"],
+            cwd=ROOT, env=ENV, stdout=out, stderr=subprocess.STDOUT, start_new_session=True,
+        )
     seen = {"state": None, "recorded": None}
 
     def resumable_point():
@@ -166,6 +167,8 @@ def test_killed_run_resumes_from_the_last_checkpoint_tune_recorded(tmp_path):
     try:
         trial = wait_for(resumable_point, "3 iterations and a checkpoint in Tune's state",
                          alive=lambda: proc.poll() is None)
+    except AssertionError as e:
+        raise AssertionError(f"{e}; its output ends:\n{log.read_text()[-3000:]}") from None
     finally:
         kill_group(proc)  # SIGKILL to the whole run: driver, Ray and its workers
     # The trial's logs reach the storage path only with Tune's state (README "Faults and
