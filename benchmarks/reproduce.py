@@ -1,30 +1,39 @@
-"""The paper's experiments (section 5) at a chosen budget: Tables 1-3 and Figures 3-4.
+"""The paper's experiments (section 5), CoHet as its authors ran it, at a stated budget.
 
-    OMP_NUM_THREADS=1 python benchmarks/reproduce.py --steps 48000 --table3-steps 24000
-    OMP_NUM_THREADS=1 python benchmarks/reproduce.py --report-only   # tables from what finished
+    OMP_NUM_THREADS=1 python benchmarks/reproduce.py --jobs 2            # the campaign
+    OMP_NUM_THREADS=1 python benchmarks/reproduce.py --report-only       # docs/results.md
 
-Every run goes through the path users take: ``rllib train -f configs/<scenario>_<variant>.yaml``
-in a subprocess, with ``--num-samples <seeds>`` (seeds 0 .. S-1, one Tune experiment per
-scenario x variant), ``--stop`` at the budget and ``--set`` for the overrides below; Tune
-writes ``<results>/table1/<scenario>_<variant>/<trial>/progress.csv``.
+What it runs, in this order per scenario (``--scenarios``, in the order given):
 
-- Resumable: an experiment whose trials all reached the budget is skipped; an unfinished one
-  is continued with ``rllib train --resume`` (from each trial's last checkpoint, every
-  ``--checkpoint-freq`` iterations); one that never got going is started again.
-- Partial results are usable: ``--report-only`` (and the end of every sweep) writes the
-  tables and figures from the trials on disk, listing how many seeds each cell has.
+1. **Table 1**: IPPO, HetGPPO, CoHet_team, CoHet_self on seeds 0 .. ``--seeds`` - 1 (seed by
+   seed, so a campaign cut off has even cells), CoHet at the authors' beta (20, percent);
+2. **beta search** (``tune_experiments/beta_search.py``, a Ray Tune grid): CoHet_team and
+   CoHet_self, ``intrinsic.beta_mode: percent`` over ``--search-percent`` (5 20 50) and
+   ``plain`` over ``--search-plain`` (0.01 0.1), on seeds ``--search-seeds`` (100 101, not
+   the reported ones), ``--search-steps`` env steps per trial. The pick per scenario and
+   variant is the (beta, mode) with the best mean final agent return;
+3. **Table 1 at the searched beta**: CoHet again, same seeds, where the search picked
+   another (beta, mode) than the authors'.
 
-Outputs (``--docs``, default ``docs/reproduce``): ``tables.md`` (Table 1: final extrinsic
-return, team sum and per-agent mean, mean +- std over seeds; Table 2: mean intrinsic reward
-per agent-step, CoHet_team vs CoHet_self: the term added to the reward (comparable to the
-paper's Table 2), |difference|, and the raw r_int; Table 3: CoHet_team on navigation with
-1..16 agents) and PNGs: ``<scenario>_team_return.png`` (all variants, mean +- std over
-seeds) and the Figure-4 pair ``figure4_dynamics_loss.png`` / ``figure4_intrinsic_reward.png``
-(joint passage). A *final* value is the mean over the last three iterations that have one.
+and at the end **Table 3**: CoHet_team on navigation with ``--table3-agents`` agents,
+``--table3-seeds`` seeds.
 
-Budget: ``--steps`` env steps per run = iterations x ``--batch`` (the paper: 1000 x 60000).
-The full-scale command (GPU machine or cluster) is in docs/results.md; ``--dry-run`` checks
-that every configuration of a sweep builds and runs one iteration.
+Every run is one ``rllib train -f configs/reference/<scenario>_<variant>.yaml`` in a
+subprocess (``--profile project``: ``configs/``), one seed each, with ``--set`` overrides for
+the budget: ``config.train_batch_size_per_learner=--batch`` and
+``runner.num_envs_per_env_runner=--envs`` (6000 and 30: one whole 200-step episode per
+sub-env per iteration, as the authors' 60000 over 300). The minibatch (4096) and the epochs
+(40 or 45) stay the profile's, so every env step gets the authors' epochs and the authors'
+number of gradient steps (epochs / minibatch); what changes is that the policy is updated
+10x as often, on 10x smaller batches. ``--minibatch``, ``--epochs``, ``--lr`` and ``--set``
+override more.
+
+Resumable, from committed files: each finished run appends its row to
+``--docs``/table1.csv (table3.csv, beta_search.csv) and writes ``curves/<key>.csv``; a run
+with a row is done. A run cut off mid-way continues from its last checkpoint
+(``--checkpoint-freq``) with ``rllib train --resume`` when its Tune folder under
+``--results`` is still there, and starts again when it is not. ``--report-only`` (and the
+end of every sweep) writes docs/results.md and the figures from the CSVs alone.
 """
 
 from __future__ import annotations
@@ -34,7 +43,6 @@ import datetime
 import json
 import math
 import shutil
-import statistics
 import subprocess
 import sys
 import time
@@ -43,168 +51,171 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from reproduce_records import (  # noqa: E402
+    RunRecord,
+    SearchRecord,
+    append_records,
+    env_steps,
+    final_metrics,
+    read_records,
+    write_curve,
+)
 
 from rllib_cohet.progress import RunsProgress  # noqa: E402
-from rllib_cohet.runs import (  # noqa: E402
-    AGENT_RETURN,
-    DYNAMICS_LOSS,
-    INTRINSIC_REWARD,
-    INTRINSIC_REWARD_ADDED,
-    ITERATION,
-    TEAM_RETURN,
-    Run,
-    find_runs,
-)
+from rllib_cohet.runs import ITERATION, find_runs  # noqa: E402
 
 SCENARIOS = ("flocking", "navigation", "reverse_transport", "sampling", "joint_passage",
              "simple_spread")
 #: variant -> suffix of its configs/<scenario>_<suffix>.yaml (the paper's column order).
 VARIANTS = {"ippo": "ippo", "hetgppo": "hetgppo", "cohet_team": "team", "cohet_self": "self"}
+COHET = ("cohet_team", "cohet_self")
+PROFILES = {"reference": "configs/reference", "project": "configs"}
+#: The reference profile's beta (the authors' scripts, every scenario).
+AUTHORS_BETA = (20.0, "percent")
 TABLE3_AGENTS = (1, 2, 3, 4, 8, 16)
-#: One JSON line per sweep start or resume (date, commit, command), for the tables' caption.
+#: One JSON line per sweep start (date, commit, command), for the report's caption.
 SWEEP_LOG = "sweep_log.jsonl"
-#: The paper's Table 1 (mean episodic reward after 2e5 env steps), for the ordering checks.
-PAPER_TABLE1 = {
-    "flocking": {"ippo": -0.73, "hetgppo": -0.49, "cohet_team": 0.41, "cohet_self": 0.28},
-    "navigation": {"ippo": 2.93, "hetgppo": 0.75, "cohet_team": 1.97, "cohet_self": 1.80},
-    "reverse_transport": {"ippo": 7.92, "hetgppo": 0.96, "cohet_team": 5.27,
-                          "cohet_self": 5.13},
-    "sampling": {"ippo": 26.13, "hetgppo": 17.81, "cohet_team": 34.86, "cohet_self": 31.75},
-    "simple_spread": {"ippo": -528.98, "hetgppo": -701.15, "cohet_team": -477.73,
-                      "cohet_self": -390.18},
-    "joint_passage": {"ippo": -112.47, "hetgppo": -55.10, "cohet_team": -2.73,
-                      "cohet_self": -9.11},
-}
-@dataclass
+TABLES = {"table1": "table1.csv", "table3": "table3.csv"}
+SEARCH_CSV = "beta_search.csv"
+
+
+@dataclass(frozen=True)
 class Job:
-    """One Tune experiment: a config file, its seeds and where its trials go."""
+    """One run (``table1`` / ``table3``: one seed) or one beta search (``search``)."""
 
-    name: str
+    kind: str
+    key: str
+    scenario: str
+    variant: str
     config: str
-    storage: Path
-    overrides: list[str]
+    overrides: tuple[str, ...]
     iterations: int
+    seed: int = 0
+    beta_source: str = ""
+    beta_mode: str = ""
+    betas: tuple[float, ...] = ()
 
-    @property
-    def folder(self) -> Path:
-        return self.storage / Path(self.config).stem
+    def storage(self, results: Path) -> Path:
+        return results / self.kind / self.key
 
-    def state(self, seeds: int) -> str:
-        """``done`` (every seed reached the budget), ``resume`` or ``new``."""
-        if not self.folder.is_dir():
-            return "new"
-        try:
-            runs = find_runs([self.folder])
-        except FileNotFoundError:
-            runs = []
-        if len(runs) >= seeds and all(r.iterations >= self.iterations for r in runs):
-            return "done"
-        return "resume" if (self.folder / "tuner.pkl").is_file() else "new"
+    def state(self, results: Path) -> str:
+        """``resume`` (Tune saved a state to continue from) or ``new``."""
+        storage = self.storage(results)
+        return "resume" if storage.is_dir() and any(storage.rglob("tuner.pkl")) else "new"
+
+
+def _beta_text(beta: float, mode: str) -> str:
+    return f"b{beta:g}{mode}"
+
+
+def chosen_beta(searched: list[SearchRecord], scenario: str,
+                variant: str) -> tuple[float, str] | None:
+    """The (beta, mode) with the best mean final agent return over its seeds (None: no data).
+
+    Trials without a finite return are left out; a (beta, mode) with none is not eligible.
+    """
+    scores: dict[tuple[float, str], list[float]] = {}
+    for r in searched:
+        if r.scenario == scenario and r.variant == variant and r.agent_return == r.agent_return:
+            scores.setdefault((r.beta, r.beta_mode), []).append(r.agent_return)
+    if not scores:
+        return None
+    return max(scores, key=lambda k: (sum(scores[k]) / len(scores[k]), k))
+
+
+def searched_cells(searched: list[SearchRecord], args: argparse.Namespace) -> set[tuple]:
+    """(scenario, variant, mode) of every search that has rows (done)."""
+    return {(r.scenario, r.variant, r.beta_mode) for r in searched}
 
 
 def plan(args: argparse.Namespace) -> list[Job]:
-    """The sweep's experiments: Table 1 (scenario x variant) and Table 3 (agent counts)."""
-    common = [f"config.lr={args.lr}", f"config.train_batch_size_per_learner={args.batch}",
-              f"config.minibatch_size={args.minibatch}", f"config.num_epochs={args.epochs}",
-              "runner.seed=0", *args.set]
+    """Every job of the campaign, done or not, in the order they run.
+
+    Searched-beta Table 1 runs appear once the search of their scenario and variant has
+    rows in beta_search.csv.
+    """
+    folder = PROFILES[args.profile]
+    common = [f"config.train_batch_size_per_learner={args.batch}",
+              f"runner.num_envs_per_env_runner={args.envs}"]
+    for key, value in (("minibatch_size", args.minibatch), ("num_epochs", args.epochs),
+                       ("lr", args.lr)):
+        if value is not None:
+            common.append(f"config.{key}={value}")
+    common += args.set
     iters = math.ceil(args.steps / args.batch)
-    jobs = [
-        Job(f"{s}_{suffix}", f"configs/{s}_{suffix}.yaml", args.results / "table1", common, iters)
-        for s in args.scenarios for v, suffix in VARIANTS.items() if v in args.variants
-    ]
+    searched = read_records(args.docs / SEARCH_CSV, SearchRecord)
+    jobs: list[Job] = []
+    for s in args.scenarios:
+        for seed in range(args.seeds):  # seed-major: a cut-off campaign has even cells
+            for v in args.variants:
+                source = "authors" if v in COHET else ""
+                jobs.append(Job("table1", f"{s}_{v}_s{seed}", s, v,
+                                f"{folder}/{s}_{VARIANTS[v]}.yaml", tuple(common), iters,
+                                seed=seed, beta_source=source))
+        if args.search_steps > 0:
+            for v in (v for v in COHET if v in args.variants):
+                for mode, betas in (("percent", args.search_percent),
+                                    ("plain", args.search_plain)):
+                    if betas:
+                        jobs.append(Job("search", f"{s}_{v}_{mode}", s, v,
+                                        f"{folder}/{s}_{VARIANTS[v]}.yaml", tuple(common),
+                                        math.ceil(args.search_steps / args.batch),
+                                        seed=args.search_seeds[0], beta_mode=mode,
+                                        betas=tuple(betas)))
+        for v in (v for v in COHET if v in args.variants):
+            pick = chosen_beta(searched, s, v)
+            if pick is None or pick == AUTHORS_BETA:
+                continue
+            beta, mode = pick
+            extra = (f"intrinsic.beta={beta:g}", f"intrinsic.beta_mode={mode}")
+            for seed in range(args.seeds):
+                jobs.append(Job("table1", f"{s}_{v}_{_beta_text(beta, mode)}_s{seed}", s, v,
+                                f"{folder}/{s}_{VARIANTS[v]}.yaml", (*common, *extra), iters,
+                                seed=seed, beta_source="searched"))
     if args.table3_steps > 0:
         iters3 = math.ceil(args.table3_steps / args.batch)
-        jobs += [
-            Job(f"navigation_team n={n}", "configs/navigation_team.yaml",
-                args.results / "table3" / f"n{n}", [*common, f"environment.scenario_kwargs.n_agents={n}"],
-                iters3)
-            for n in args.table3_agents
-        ]
+        for n in args.table3_agents:
+            for seed in range(args.table3_seeds):
+                jobs.append(Job("table3", f"navigation_cohet_team_n{n}_s{seed}", "navigation",
+                                "cohet_team", f"{folder}/navigation_team.yaml",
+                                (*common, f"environment.scenario_kwargs.n_agents={n}"),
+                                iters3, seed=seed, beta_source="authors"))
     return jobs
 
 
+def done_keys(args: argparse.Namespace) -> set[str]:
+    """Keys of the jobs with committed results (rows in the CSVs)."""
+    keys = {r.key for t, name in TABLES.items()
+            for r in read_records(args.docs / name, RunRecord)}
+    searched = read_records(args.docs / SEARCH_CSV, SearchRecord)
+    keys |= {f"{s}_{v}_{m}" for s, v, m in searched_cells(searched, args)}
+    return keys
+
+
 def command(job: Job, args: argparse.Namespace, state: str) -> list[str]:
-    cmd = [sys.executable, "-m", "rllib_cohet.cli", "train", "-f", str(ROOT / job.config),
-           "--storage-path", str(job.storage)]
+    """The subprocess that runs ``job`` (``state``: ``new`` or ``resume``)."""
+    storage = str(job.storage(args.results))
+    config = str(ROOT / job.config)
+    ray_flags = (["--ray-address", args.ray_address] if args.ray_address
+                 else ["--num-cpus", str(args.cpus_per_job)])
+    sets = [x for o in (*job.overrides, f"runner.seed={job.seed}",
+                        f"checkpoint_config.checkpoint_frequency={args.checkpoint_freq}")
+            for x in ("--set", o)]
+    if job.kind == "search":
+        cmd = [sys.executable, str(ROOT / "tune_experiments" / "beta_search.py"),
+               "--config", config, "--betas", *(f"{b:g}" for b in job.betas),
+               "--seeds", str(len(args.search_seeds)), "--iterations", str(job.iterations),
+               "--storage-path", storage, "--name", job.key, *ray_flags,
+               *sets, "--set", f"intrinsic.beta_mode={job.beta_mode}"]
+        return [*cmd, "--resume"] if state == "resume" else cmd
+    cmd = [sys.executable, "-m", "rllib_cohet.cli", "train", "-f", config,
+           "--storage-path", storage]
     if state == "resume":
-        return [*cmd, "--resume", *_ray_flags(args)]
-    cmd += ["--stop", json.dumps({ITERATION: job.iterations}), "--num-samples", str(args.seeds),
-            "--checkpoint-freq", str(args.checkpoint_freq), *_ray_flags(args)]
-    for o in job.overrides:
-        cmd += ["--set", o]
-    return cmd
-
-
-def _ray_flags(args: argparse.Namespace) -> list[str]:
-    if args.ray_address:
-        return ["--ray-address", args.ray_address]
-    return ["--num-cpus", str(args.cpus_per_job)]
-
-
-def build_all(jobs: list[Job]) -> list[str]:
-    """Builds every job's ``PPOConfig`` in-process (validation only); returns the failures."""
-    from rllib_cohet.experiment import ExperimentError, build_config, load_experiment
-
-    failed = []
-    for job in jobs:
-        try:
-            config = build_config(load_experiment(ROOT / job.config, job.overrides))
-            print(f"  built {job.name}: batch {config.train_batch_size_per_learner}, "
-                  f"minibatch {config.minibatch_size}, {config.num_epochs} epochs, "
-                  f"{len(config.policies)} agents", flush=True)
-        except ExperimentError as e:
-            print(f"  FAILED {job.name}: {e}", flush=True)
-            failed.append(job.name)
-    return failed
-
-
-def sweep(jobs: list[Job], args: argparse.Namespace) -> None:
-    """Runs the unfinished jobs, ``--jobs`` at a time; logs in ``<results>/logs/``."""
-    logs = args.results / "logs"
-    logs.mkdir(parents=True, exist_ok=True)
-    todo = []
-    progress = RunsProgress(len(jobs), label="runs")
-    for job in jobs:
-        state = job.state(args.seeds)
-        if state == "done":
-            progress.done += 1
-            print(f"  skip {job.name}: all {args.seeds} seeds finished", flush=True)
-            continue
-        if state == "new" and job.folder.exists():
-            shutil.rmtree(job.folder)  # started, but Tune never saved a resumable state
-        todo.append((job, state))
-    start = time.perf_counter()
-    running: list[tuple[Job, subprocess.Popen, float]] = []
-    progress.start_s = time.monotonic()
-    while todo or running:
-        while todo and len(running) < args.jobs:
-            job, state = todo.pop(0)
-            log = (logs / f"{job.name.replace(' ', '_').replace('=', '')}.log").open("a")
-            print(f"  start {job.name} ({state}, {job.iterations} iterations x {args.seeds} "
-                  f"seeds)", flush=True)
-            proc = subprocess.Popen(command(job, args, state), cwd=ROOT, stdout=log,
-                                    stderr=subprocess.STDOUT)
-            running.append((job, proc, time.perf_counter()))
-        time.sleep(2)
-        for entry in list(running):
-            job, proc, t0 = entry
-            if proc.poll() is None:
-                continue
-            running.remove(entry)
-            status = "ok" if proc.returncode == 0 else f"FAILED (exit {proc.returncode})"
-            print(f"  {job.name}: {status} in {time.perf_counter() - t0:.0f} s "
-                  f"(sweep {time.perf_counter() - start:.0f} s); {progress.finished()}",
-                  flush=True)
-
-
-def _mean_std(values: list[float], expected: int) -> str:
-    """``mean ± std`` (sample std) of the finite values; ``(n=k)`` when fewer than expected."""
-    values = [v for v in values if v == v]
-    if not values:
-        return "n/a"
-    std = statistics.stdev(values) if len(values) > 1 else 0.0
-    seeds = "" if len(values) >= expected else f" (n={len(values)})"
-    return f"{statistics.mean(values):.3f} ± {std:.3f}{seeds}"
+        return [*cmd, "--resume", *ray_flags]
+    return [*cmd, "--stop", json.dumps({ITERATION: job.iterations}), "--num-samples", "1",
+            *ray_flags, *sets]
 
 
 def _git_commit() -> str:
@@ -214,134 +225,113 @@ def _git_commit() -> str:
     return commit + ("-dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
 
 
-def _variant_runs(runs: list[Run], scenario: str, variant: str) -> list[Run]:
-    return [r for r in runs if r.scenario.endswith(scenario) and r.variant == variant]
+def record(job: Job, args: argparse.Namespace, wall_s: float) -> str | None:
+    """Writes the finished ``job``'s rows (and curves); returns why not, if it did not finish."""
+    storage = job.storage(args.results)
+    try:
+        runs = find_runs([storage])
+    except FileNotFoundError as e:
+        return str(e)
+    short = [r for r in runs if r.iterations < job.iterations]
+    if short or not runs:
+        return (f"{len(short)} of {len(runs)} trial(s) stopped before {job.iterations} "
+                f"iterations (see {storage})")
+    commit = _git_commit()
+    if job.kind == "search":
+        rows = [SearchRecord(
+            scenario=job.scenario, variant=job.variant, beta_mode=job.beta_mode,
+            beta=float(r.cohet.get("beta", math.nan)), seed=int(r.seed or 0),
+            iterations=r.iterations, env_steps=env_steps(r), commit=commit,
+            **{k: v for k, v in final_metrics(r).items() if k != "dynamics_loss"})
+            for r in runs]
+        append_records(args.docs / SEARCH_CSV, sorted(rows, key=lambda r: (r.beta, r.seed)))
+        return None
+    (run,) = runs
+    cohet = run.cohet
+    append_records(args.docs / TABLES[job.kind], [RunRecord(
+        key=job.key, table=job.kind, scenario=job.scenario, variant=job.variant,
+        n_agents=run.n_agents,
+        beta=f"{float(cohet['beta']):g}" if "beta" in cohet else "",
+        beta_mode=str(cohet.get("beta_mode", "")) if cohet else "",
+        beta_source=job.beta_source, seed=job.seed, iterations=run.iterations,
+        env_steps=env_steps(run), wall_s=round(wall_s, 1), commit=commit,
+        **final_metrics(run))])
+    write_curve(run, args.docs / "curves" / f"{job.key}.csv")
+    return None
 
 
-#: What the paper's Table 2 is comparable to (the caption under our Table 2).
-TABLE2_NOTE = (
-    "Per agent-step, final. *added* is the term that was added to the reward (beta x r_int "
-    "with `intrinsic.beta_mode: plain`, the percent-scaled r_int with `percent`); *raw* is r_int "
-    "itself (Eq. 6, or its self variant), which does not depend on beta or the mode. The "
-    "paper's Table 2 is comparable to the *added* columns: the authors' public code logs the "
-    "episode mean of the scaled term, with beta 20 in percent mode (so 'added' is at most 20% "
-    "of the largest |r_ext| of the agent's episode). Numbers from runs with another beta or "
-    "mode differ from the paper's by that choice alone. |difference| is between the two "
-    "*added* means."
-)
+def build_all(jobs: list[Job]) -> list[str]:
+    """Builds every job's ``PPOConfig`` in-process (validation only); returns the failures."""
+    from rllib_cohet.experiment import ExperimentError, build_config, load_experiment
+
+    failed = []
+    for job in jobs:
+        overrides = [*job.overrides, f"runner.seed={job.seed}"]
+        if job.kind == "search":
+            overrides.append(f"intrinsic.beta_mode={job.beta_mode}")
+        try:
+            config = build_config(load_experiment(ROOT / job.config, overrides))
+            print(f"  built {job.key}: batch {config.train_batch_size_per_learner}, "
+                  f"minibatch {config.minibatch_size}, {config.num_epochs} epochs, "
+                  f"{len(config.policies)} agents", flush=True)
+        except ExperimentError as e:
+            print(f"  FAILED {job.key}: {e}", flush=True)
+            failed.append(job.key)
+    return failed
 
 
-def _settings(runs: list[Run]) -> str:
-    """The distinct ``beta`` / ``beta_mode`` of CoHet runs, e.g. ``beta 0.05 plain``."""
-    found = sorted({(float(r.cohet.get("beta", math.nan)), str(r.cohet.get("beta_mode", "plain")))
-                    for r in runs if r.variant.startswith("cohet") and r.cohet})
-    return ", ".join(f"beta {b:g} {m}" for b, m in found) or "unknown"
+def _pending(args: argparse.Namespace, skip: set[str]) -> tuple[list[Job], int]:
+    """The jobs still to run (not done, not in ``skip``), and how many jobs there are."""
+    jobs, done = plan(args), done_keys(args)
+    return [j for j in jobs if j.key not in done and j.key not in skip], len(jobs)
 
 
-def table2(args: argparse.Namespace, t1: list[Run], iters: int) -> list[str]:
-    """Table 2's lines: added and raw r_int of CoHet_team and CoHet_self per scenario."""
-    variants = ("cohet_team", "cohet_self")
-    lines = ["", "## Table 2: mean intrinsic reward per agent (final)", "", TABLE2_NOTE,
-             f"These runs: {_settings(t1)}.", "",
-             "| scenario | cohet_team added | cohet_self added | abs. difference (added) | "
-             "cohet_team raw r_int | cohet_self raw r_int |", "|---|---|---|---|---|---|"]
-    for s in args.scenarios:
-        done = {v: [r for r in _variant_runs(t1, s, v) if r.iterations >= iters]
-                for v in variants}
-        added = {v: [r.final(INTRINSIC_REWARD_ADDED) for r in done[v]] for v in variants}
-        raw = {v: [r.final(INTRINSIC_REWARD) for r in done[v]] for v in variants}
-        finite = {v: [y for y in x if y == y] for v, x in added.items()}
-        means = {v: statistics.mean(x) for v, x in finite.items() if x}
-        diff = (f"{abs(means['cohet_team'] - means['cohet_self']):.4f}"
-                if len(means) == 2 else "n/a")
-        cells = [*(_mean_std(added[v], args.seeds) for v in variants), diff,
-                 *(_mean_std(raw[v], args.seeds) for v in variants)]
-        lines.append(f"| {s} | " + " | ".join(cells) + " |")
-    return lines
+def sweep(args: argparse.Namespace) -> list[str]:
+    """Runs the pending jobs, ``--jobs`` at a time; returns the keys of the failed ones.
 
-
-def report(args: argparse.Namespace, jobs: list[Job]) -> Path:
-    """Writes tables.md and the PNGs from the trials on disk; returns tables.md's path."""
-    from rllib_cohet.plots import plot_metric
-
-    docs = args.docs
-    docs.mkdir(parents=True, exist_ok=True)
-    t1_dir, t3_dir = args.results / "table1", args.results / "table3"
-    t1 = find_runs([t1_dir]) if t1_dir.is_dir() and any(t1_dir.rglob("progress.csv")) else []
-    t3 = find_runs([t3_dir]) if t3_dir.is_dir() and any(t3_dir.rglob("progress.csv")) else []
-    iters = math.ceil(args.steps / args.batch)
-    log = args.results / SWEEP_LOG
-    starts = [json.loads(line) for line in log.read_text().splitlines()] if log.is_file() else []
-    ran = "; ".join(f"started {s['date']} at commit {s['commit']}: `{s['command']}`"
-                    for s in starts) or "no sweep log"
-    caption = (
-        f"Budget: {iters} iterations x {args.batch} env steps = {iters * args.batch:,} env steps "
-        f"per run (the paper: 1000 x 60,000 = 60M); seeds 0..{args.seeds - 1}; lr {args.lr}, "
-        f"minibatch {args.minibatch}, {args.epochs} epochs. Sweep: {ran}. Tables written "
-        f"{datetime.date.today().isoformat()} at commit {_git_commit()} by "
-        f"`{' '.join(_argv())}`. Final = mean of the last 3 iterations with a value; mean ± "
-        f"std over seeds (n = seeds where fewer than {args.seeds} finished)."
-    )
-    lines = ["# Reproduction tables (written by benchmarks/reproduce.py)", "", caption, "",
-             "## Table 1: final extrinsic episode return", "",
-             "Team = sum over agents (RLlib's episode return); agent = team / number of agents.",
-             "", "| scenario | " + " | ".join(f"{v} team | {v} agent" for v in VARIANTS) + " |",
-             "|---|" + "---|---|" * len(VARIANTS)]
-    for s in args.scenarios:
-        cells = []
-        for v in VARIANTS:
-            rs = [r for r in _variant_runs(t1, s, v) if r.iterations >= iters]
-            cells += [_mean_std([r.final(TEAM_RETURN) for r in rs], args.seeds),
-                      _mean_std([r.final(AGENT_RETURN) for r in rs], args.seeds)]
-        lines.append(f"| {s} | " + " | ".join(cells) + " |")
-    lines += ["", "### Ordering against the paper's Table 1", "",
-              "By mean agent return over seeds (`>`: above). The paper's claims: both CoHet "
-              "variants above HetGPPO in all six scenarios; IPPO ahead on navigation and "
-              "reverse transport.", "",
-              "| scenario | ours, best to worst | paper, best to worst | team > hetgppo | "
-              "self > hetgppo | best of ours |", "|---|---|---|---|---|---|"]
-    for s in args.scenarios:
-        ours = {v: [x for r in _variant_runs(t1, s, v) if r.iterations >= iters
-                    for x in [r.final(AGENT_RETURN)] if x == x] for v in VARIANTS}
-        means = {v: statistics.mean(x) for v, x in ours.items() if x}
-        if len(means) < len(VARIANTS):
-            lines.append(f"| {s} | (incomplete) | | | | |")
-            continue
-        rank = " > ".join(sorted(means, key=means.get, reverse=True))
-        paper = PAPER_TABLE1[s]
-        paper_rank = " > ".join(sorted(paper, key=paper.get, reverse=True))
-        yes = {True: "yes", False: "no"}
-        lines.append(f"| {s} | {rank} | {paper_rank} | "
-                     f"{yes[means['cohet_team'] > means['hetgppo']]} | "
-                     f"{yes[means['cohet_self'] > means['hetgppo']]} | "
-                     f"{max(means, key=means.get)} |")
-    lines += table2(args, t1, iters)
-    iters3 = math.ceil(args.table3_steps / args.batch)
-    if iters3:
-        lines += ["", f"## Table 3: CoHet_team on navigation, 1-16 agents ({iters3} iterations "
-                  f"x {args.batch} = {iters3 * args.batch:,} env steps per run)", "",
-                  "| agents | team return | agent return | mean raw r_int |", "|---|---|---|---|"]
-    for n in args.table3_agents if iters3 else ():
-        rs = [r for r in t3 if r.n_agents == n and r.iterations >= iters3]
-        cells = [_mean_std([r.final(m) for r in rs], args.seeds)
-                 for m in (TEAM_RETURN, AGENT_RETURN, INTRINSIC_REWARD)]
-        lines.append(f"| {n} | " + " | ".join(cells) + " |")
-    figures = []
-    for s in args.scenarios:
-        rs = [r for r in t1 if r.scenario.endswith(s)]
-        path = plot_metric(rs, TEAM_RETURN, docs / f"{s}_team_return.png", mean_over_seeds=True,
-                           title=f"{s}: extrinsic team return (mean ± std over seeds)")
-        figures += [path] if path else []
-    jp = [r for r in t1 if r.scenario == "joint_passage" and r.variant.startswith("cohet")]
-    for metric, stem in ((DYNAMICS_LOSS, "dynamics_loss"), (INTRINSIC_REWARD, "intrinsic_reward")):
-        path = plot_metric(jp, metric, docs / f"figure4_{stem}.png", x=ITERATION,
-                           mean_over_seeds=True, title=f"joint_passage: {stem.replace('_', ' ')}")
-        figures += [path] if path else []
-    lines += ["", "## Figures", ""]
-    lines += [f"![{p.stem}]({p.name})" for p in figures]
-    out = docs / "tables.md"
-    out.write_text("\n".join(lines) + "\n")
-    return out
+    The plan is read again whenever a job ends (a finished search adds its scenario's
+    searched-beta runs). Logs in ``<results>/logs/<key>.log``.
+    """
+    logs = args.results / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
+    todo, total = _pending(args, set())
+    progress = RunsProgress(total, label="jobs", done=total - len(todo))
+    print(f"{progress.done} of {total} jobs already done ({args.docs})", flush=True)
+    running: dict[str, tuple[Job, subprocess.Popen, float]] = {}
+    failed: list[str] = []
+    finished: set[str] = set()
+    while todo or running:
+        while todo and len(running) < args.jobs:
+            job = todo.pop(0)
+            state = job.state(args.results)
+            if state == "new" and job.storage(args.results).exists():
+                shutil.rmtree(job.storage(args.results))  # never saved a resumable state
+            log = (logs / f"{job.key}.log").open("a")
+            what = (f"betas {' '.join(f'{b:g}' for b in job.betas)} {job.beta_mode}, "
+                    f"seeds {' '.join(map(str, args.search_seeds))}"
+                    if job.kind == "search" else f"seed {job.seed}")
+            print(f"  start {job.kind} {job.key} ({state}; {job.iterations} iterations; "
+                  f"{what})", flush=True)
+            proc = subprocess.Popen(command(job, args, state), cwd=ROOT, stdout=log,
+                                    stderr=subprocess.STDOUT)
+            running[job.key] = (job, proc, time.perf_counter())
+        time.sleep(args.poll_s)
+        for key, (job, proc, t0) in list(running.items()):
+            if proc.poll() is None:
+                continue
+            del running[key]
+            wall = time.perf_counter() - t0
+            why = record(job, args, wall) if proc.returncode == 0 else (
+                f"exit {proc.returncode}, see {logs / (key + '.log')}")
+            if why:
+                failed.append(key)
+                print(f"  {key}: FAILED ({why}) after {wall:.0f} s", flush=True)
+            else:
+                finished.add(key)
+                print(f"  {key}: done in {wall:.0f} s; {progress.finished()}", flush=True)
+            todo, total = _pending(args, set(failed) | set(running) | finished)
+            progress.total = total
+    return failed
 
 
 def _argv() -> list[str]:
@@ -349,33 +339,56 @@ def _argv() -> list[str]:
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=48000, help="env steps per run (Table 1)")
-    parser.add_argument("--table3-steps", type=int, default=24000,
-                        help="env steps per Table-3 run (0: skip Table 3)")
-    parser.add_argument("--seeds", type=int, default=3, help="seeds 0 .. N-1 per experiment")
-    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
-    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
-    parser.add_argument("--table3-agents", nargs="+", type=int, default=list(TABLE3_AGENTS))
-    parser.add_argument("--batch", type=int, default=6000, help="env steps per iteration")
-    parser.add_argument("--minibatch", type=int, default=1000)
-    parser.add_argument("--epochs", type=int, default=10)
-    parser.add_argument("--lr", type=float, default=3e-4,
-                        help="default 3e-4: the paper's 5e-5 barely moves in a small budget")
-    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="more rllib train --set overrides, e.g. runner.num_env_runners=4")
-    parser.add_argument("--checkpoint-freq", type=int, default=2)
-    parser.add_argument("--jobs", type=int, default=1, help="experiments at a time")
-    parser.add_argument("--cpus-per-job", type=int, default=1)
-    parser.add_argument("--ray-address", help="run every experiment on this Ray cluster")
-    parser.add_argument("--results", type=Path, default=ROOT / "results" / "reproduce")
-    parser.add_argument("--docs", type=Path, default=ROOT / "docs" / "reproduce")
-    parser.add_argument("--report-only", action="store_true", help="only write the tables")
-    parser.add_argument("--dry-run", action="store_true",
-                        help="one iteration of one seed per experiment, in a temp folder")
-    parser.add_argument("--build-only", action="store_true",
-                        help="only build (validate) every experiment's config, then exit")
-    args = parser.parse_args(argv)
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--profile", choices=sorted(PROFILES), default="reference",
+                   help="reference: configs/reference (the authors' settings; default); "
+                        "project: configs/")
+    p.add_argument("--steps", type=int, default=204000,
+                   help="env steps per Table-1 run (default 204000 = 34 x 6000, 1/294 of the "
+                        "paper's 6e7)")
+    p.add_argument("--seeds", type=int, default=4, help="Table 1 seeds 0 .. N-1 (default 4)")
+    p.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
+    p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
+    p.add_argument("--batch", type=int, default=6000, help="env steps per iteration")
+    p.add_argument("--envs", type=int, default=30,
+                   help="sub-envs (default 30: 6000 / 30 = one 200-step episode each)")
+    p.add_argument("--minibatch", type=int, help="default: the profile's (reference: 4096)")
+    p.add_argument("--epochs", type=int, help="default: the profile's (reference: 40 or 45)")
+    p.add_argument("--lr", type=float, help="default: the profile's (reference: 5e-5)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="more rllib train --set overrides, e.g. environment.device=cuda")
+    p.add_argument("--search-steps", type=int, default=60000,
+                   help="env steps per beta-search trial (0: no search)")
+    p.add_argument("--search-seeds", type=int, nargs="+", default=[100, 101],
+                   help="consecutive seeds of the search (default 100 101)")
+    p.add_argument("--search-percent", type=float, nargs="*", default=[5.0, 20.0, 50.0])
+    p.add_argument("--search-plain", type=float, nargs="*", default=[0.01, 0.1])
+    p.add_argument("--table3-steps", type=int, default=204000,
+                   help="env steps per Table-3 run (0: skip Table 3)")
+    p.add_argument("--table3-seeds", type=int, default=2)
+    p.add_argument("--table3-agents", nargs="+", type=int, default=list(TABLE3_AGENTS))
+    p.add_argument("--checkpoint-freq", type=int, default=5)
+    p.add_argument("--jobs", type=int, default=1, help="runs at a time")
+    p.add_argument("--cpus-per-job", type=int, default=1)
+    p.add_argument("--ray-address", help="run every job on this Ray cluster")
+    p.add_argument("--results", type=Path, default=ROOT / "results" / "reproduce_reference",
+                   help="Tune folders and logs (not committed)")
+    p.add_argument("--docs", type=Path, default=ROOT / "docs" / "reproduce",
+                   help="the CSVs, curves and figures (committed)")
+    p.add_argument("--results-md", type=Path, default=ROOT / "docs" / "results.md")
+    p.add_argument("--poll-s", type=float, default=5.0, help=argparse.SUPPRESS)
+    p.add_argument("--report-only", action="store_true", help="only write docs/results.md")
+    p.add_argument("--dry-run", action="store_true",
+                   help="one iteration of each kind of job, in temp folders")
+    p.add_argument("--build-only", action="store_true",
+                   help="only build (validate) every job's config, then exit")
+    args = p.parse_args(argv)
+    seeds = args.search_seeds
+    if seeds != list(range(seeds[0], seeds[0] + len(seeds))):
+        p.error(f"--search-seeds must be consecutive (the search runs seed .. seed+N-1), "
+                f"got {seeds}")
+    if args.batch % args.envs:
+        p.error(f"--batch {args.batch} is not a multiple of --envs {args.envs}")
     args.results = args.results.resolve()
     return args
 
@@ -384,25 +397,31 @@ def main() -> None:
     args = parse_args()
     if args.dry_run:
         args.results = args.results.parent / (args.results.name + "_dry_run")
+        args.docs = args.results / "docs"
         shutil.rmtree(args.results, ignore_errors=True)
-        args.steps, args.table3_steps, args.seeds = args.batch, 0, 1
-    jobs = plan(args)
+        args.steps = args.search_steps = args.table3_steps = args.batch
+        args.seeds, args.table3_seeds, args.table3_agents = 1, 1, [2]
     if args.build_only:
+        jobs = plan(args)
         failed = build_all(jobs)
         print(f"built {len(jobs) - len(failed)} of {len(jobs)} configs")
         sys.exit(1 if failed else 0)
     if not args.report_only:
-        print(f"{len(jobs)} experiments x {args.seeds} seeds -> {args.results}", flush=True)
         args.results.mkdir(parents=True, exist_ok=True)
-        with (args.results / SWEEP_LOG).open("a") as f:
-            f.write(json.dumps({"date": datetime.datetime.now().isoformat(timespec="minutes"),
-                                "commit": _git_commit(), "command": " ".join(_argv())}) + "\n")
-        sweep(jobs, args)
-    if args.dry_run:
-        failed = [j.name for j in jobs if j.state(1) != "done"]
-        print("dry run: " + (f"FAILED {failed}" if failed else f"all {len(jobs)} ran 1 iteration"))
-        sys.exit(1 if failed else 0)
-    print(f"wrote {report(args, jobs)}")
+        args.docs.mkdir(parents=True, exist_ok=True)
+        with (args.docs / SWEEP_LOG).open("a") as f:
+            f.write(json.dumps({"date": datetime.datetime.now(datetime.UTC).isoformat(
+                timespec="minutes"), "commit": _git_commit(), "command": " ".join(_argv())})
+                + "\n")
+        failed = sweep(args)
+        if args.dry_run:
+            print("dry run: " + (f"FAILED {failed}" if failed else "every job ran"))
+            sys.exit(1 if failed else 0)
+        if failed:
+            print(f"{len(failed)} job(s) failed: {' '.join(failed)}", flush=True)
+    from reproduce_report import write_report
+
+    print(f"wrote {write_report(args)}")
 
 
 if __name__ == "__main__":

@@ -2,18 +2,13 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
 import types
-from pathlib import Path
 
 import pytest
 
 from rllib_cohet import progress
 from rllib_cohet.progress import RunsProgress, eta_s, format_duration, train_progress
 from rllib_cohet.train import IterationLine, TrialsDone
-
-ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_eta_is_elapsed_times_left_over_done():
@@ -95,23 +90,3 @@ def test_trials_done_prints_trials_of_total(capsys):
     assert capsys.readouterr().out.strip() == "[b] ended: trials 2/4 done, ETA 1m00s"
     cb.on_trial_error(0, trials, trials[2])
     assert "trials 3/4 done" in capsys.readouterr().out
-
-
-def test_reproduce_sweep_prints_runs_done_of_total(tmp_path, capsys, monkeypatch):
-    spec = importlib.util.spec_from_file_location("reproduce_progress",
-                                                  ROOT / "benchmarks" / "reproduce.py")
-    reproduce = importlib.util.module_from_spec(spec)
-    sys.modules["reproduce_progress"] = reproduce
-    spec.loader.exec_module(reproduce)
-    args = reproduce.parse_args(["--results", str(tmp_path / "res"), "--docs",
-                                 str(tmp_path / "docs"), "--jobs", "2", "--seeds", "1",
-                                 "--scenarios", "sampling", "--variants", "ippo", "hetgppo",
-                                 "--table3-steps", "0"])
-    jobs = reproduce.plan(args)
-    assert len(jobs) == 2
-    monkeypatch.setattr(reproduce, "command",
-                        lambda job, args, state: [sys.executable, "-c", "pass"])
-    reproduce.sweep(jobs, args)
-    out = capsys.readouterr().out
-    assert "runs 1/2 done, ETA " in out
-    assert "runs 2/2 done, ETA 0s" in out

@@ -1,4 +1,4 @@
-"""benchmarks/reproduce.py: which experiments a sweep (re)runs, and tables from partial results."""
+"""benchmarks/reproduce.py: the campaign's plan, its resumable records and the report."""
 
 from __future__ import annotations
 
@@ -17,6 +17,7 @@ NAN = math.nan
 
 @pytest.fixture(scope="module")
 def reproduce():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
     spec = importlib.util.spec_from_file_location("reproduce", ROOT / "benchmarks" /
                                                   "reproduce.py")
     module = importlib.util.module_from_spec(spec)
@@ -27,68 +28,178 @@ def reproduce():
 
 def _args(reproduce, tmp_path: Path, *extra: str):
     return reproduce.parse_args(["--results", str(tmp_path / "res"), "--docs",
-                                 str(tmp_path / "docs"), "--steps", "12000",
-                                 "--table3-steps", "6000", "--seeds", "2", *extra])
+                                 str(tmp_path / "docs"), "--results-md",
+                                 str(tmp_path / "results.md"), *extra])
 
 
-def test_plan_covers_tables_1_and_3_through_the_user_configs(reproduce, tmp_path):
+def _search_row(reproduce, scenario, variant, mode, beta, seed, agent_return):
+    from reproduce_records import SearchRecord
+
+    return SearchRecord(scenario, variant, mode, beta, seed, 10, 60000, agent_return,
+                        2 * agent_return, -0.1, -0.01, "abc")
+
+
+def test_plan_the_reference_campaign(reproduce, tmp_path):
     args = _args(reproduce, tmp_path)
     jobs = reproduce.plan(args)
-    assert len(jobs) == 6 * 4 + 6
-    assert all((ROOT / j.config).is_file() for j in jobs)
-    first = jobs[0]
-    assert (first.name, first.iterations) == ("flocking_ippo", 2)
-    cmd = reproduce.command(first, args, "new")
-    assert cmd[1:6] == ["-m", "rllib_cohet.cli", "train", "-f", str(ROOT / first.config)]
-    assert "--num-samples" in cmd and cmd[cmd.index("--num-samples") + 1] == "2"
-    assert "config.lr=0.0003" in cmd and "runner.seed=0" in cmd
-    t3 = [j for j in jobs if j.name.startswith("navigation_team n=")]
-    assert [j.overrides[-1] for j in t3][-1] == "environment.scenario_kwargs.n_agents=16"
-    assert reproduce.command(t3[0], args, "resume")[-3:] == ["--resume", "--num-cpus", "1"]
+    kinds = [j.kind for j in jobs]
+    # per scenario 2 CoHet variants x 2 modes of search, 4 variants x 4 seeds; Table 3 6 x 2
+    assert (kinds.count("search"), kinds.count("table1"), kinds.count("table3")) == (24, 96, 12)
+    assert all((ROOT / j.config).is_file() and j.config.startswith("configs/reference/")
+               for j in jobs)
+    run, first = jobs[0], jobs[16]
+    assert [j.key for j in jobs[:5]] == ["flocking_ippo_s0", "flocking_hetgppo_s0",
+                                         "flocking_cohet_team_s0", "flocking_cohet_self_s0",
+                                         "flocking_ippo_s1"]  # seed by seed, then the search
+    assert (first.key, first.kind, first.betas) == ("flocking_cohet_team_percent", "search",
+                                                    (5.0, 20.0, 50.0))
+    assert (run.iterations, run.seed) == (34, 0)  # 34 x 6000 env steps
+    cmd = reproduce.command(run, args, "new")
+    assert cmd[1:6] == ["-m", "rllib_cohet.cli", "train", "-f", str(ROOT / run.config)]
+    assert cmd[cmd.index("--stop") + 1] == '{"training_iteration": 34}'
+    assert cmd[cmd.index("--num-samples") + 1] == "1"
+    for setting in ("config.train_batch_size_per_learner=6000",
+                    "runner.num_envs_per_env_runner=30", "runner.seed=0",
+                    "checkpoint_config.checkpoint_frequency=5"):
+        assert setting in cmd
+    assert not any("minibatch" in c or "num_epochs" in c for c in cmd)  # the profile's own
+    search = reproduce.command(first, args, "new")
+    assert search[1].endswith("tune_experiments/beta_search.py")
+    assert search[search.index("--betas") + 1:search.index("--seeds")] == ["5", "20", "50"]
+    assert search[search.index("--seeds") + 1] == "2" and "runner.seed=100" in search
+    assert search[-2:] == ["--set", "intrinsic.beta_mode=percent"]
+    assert reproduce.command(run, args, "resume")[-3:] == ["--resume", "--num-cpus", "1"]
+    t3 = [j for j in jobs if j.kind == "table3"]
+    assert t3[-1].overrides[-1] == "environment.scenario_kwargs.n_agents=16"
+    assert t3[-1].key == "navigation_cohet_team_n16_s1"
 
 
-def test_finished_experiments_are_skipped_and_unfinished_ones_resumed(reproduce, tmp_path):
-    args = _args(reproduce, tmp_path)
-    job = reproduce.plan(args)[0]
-    assert job.state(2) == "new"  # nothing on disk
-    write_trial(job.folder / "t0", "ippo", 0, [1.0, 2.0])
-    assert job.state(2) == "new"  # one seed, and no Tune state to resume from
-    (job.folder / "tuner.pkl").write_bytes(b"")
-    assert job.state(2) == "resume"
-    write_trial(job.folder / "t1", "ippo", 1, [1.0])  # seed 1 stopped after 1 of 2
-    assert job.state(2) == "resume"
-    shutil.rmtree(job.folder / "t1")  # ... and after --resume it has finished
-    write_trial(job.folder / "t1", "ippo", 1, [1.0, 3.0])
-    assert job.state(2) == "done"
+def test_chosen_beta_is_the_best_mean_and_adds_searched_runs(reproduce, tmp_path):
+    from reproduce_records import append_records
+
+    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--table3-steps", "0")
+    rows = [_search_row(reproduce, "sampling", "cohet_team", "percent", 20.0, s, r)
+            for s, r in ((100, 1.0), (101, 3.0))]  # mean 2
+    rows += [_search_row(reproduce, "sampling", "cohet_team", "plain", 0.1, s, r)
+             for s, r in ((100, 2.0), (101, 2.5))]  # mean 2.25: the pick
+    rows += [_search_row(reproduce, "sampling", "cohet_team", "plain", 0.01, 100, NAN)]
+    rows += [_search_row(reproduce, "sampling", "cohet_self", "percent", 20.0, 100, 9.0)]
+    assert reproduce.chosen_beta(rows, "sampling", "cohet_team") == (0.1, "plain")
+    assert reproduce.chosen_beta(rows, "sampling", "cohet_self") == (20.0, "percent")
+    assert reproduce.chosen_beta(rows, "navigation", "cohet_team") is None
+    append_records(args.docs / "beta_search.csv", rows)
+    jobs = reproduce.plan(args)
+    searched = [j for j in jobs if j.beta_source == "searched"]
+    # only cohet_team's pick differs from the authors' (20, percent): 4 more seeds
+    assert [j.key for j in searched] == [f"sampling_cohet_team_b0.1plain_s{s}" for s in range(4)]
+    assert searched[0].overrides[-2:] == ("intrinsic.beta=0.1", "intrinsic.beta_mode=plain")
+    # the searches with rows are done; cohet_self plain has none yet
+    pending = [j.key for j in jobs if j.key not in reproduce.done_keys(args)]
+    assert "sampling_cohet_team_percent" not in pending
+    assert "sampling_cohet_self_plain" in pending
 
 
-def test_report_from_partial_results(reproduce, tmp_path):
-    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "navigation")
-    table1 = args.results / "table1"
-    # sampling: every variant, 2 seeds, 2 iterations; 2 agents -> agent return = team / 2.
-    for k, v in enumerate(("ippo", "hetgppo", "cohet_team", "cohet_self")):
-        for seed in (0, 1):
-            r_int = ([-0.5, -0.1 * (k + seed)], [-0.5, -0.1 * (k + seed)]) if k >= 2 else None
-            write_trial(table1 / f"sampling_{v}" / f"s{seed}", v, seed,
-                        [NAN, 10.0 * k + 2.0 * seed], r_int)
-    # navigation: only HetGPPO seed 0, and it stopped early (1 of 2 iterations).
-    write_trial(table1 / "navigation_hetgppo" / "s0", "hetgppo", 0, [5.0], scenario="navigation")
-    text = reproduce.report(args, reproduce.plan(args)).read_text()
-    lines = {}  # scenario -> its Table 1 row (the first row naming it)
-    for line in text.splitlines():
-        if line.startswith("| "):
-            lines.setdefault(line.split(" | ")[0].lstrip("| "), line)
-    # hetgppo team returns 10 and 12: 11 +- 1.414; agent 5.5 +- 0.707.
-    assert "| 11.000 ± 1.414 | 5.500 ± 0.707 |" in lines["sampling"]
-    assert lines["navigation"].count("n/a") == 8  # the unfinished run is not counted
-    ordering = [line for line in text.splitlines() if "cohet_self > cohet_team" in line]
-    assert ordering and "| yes | yes | cohet_self |" in ordering[0]
-    assert "| navigation | (incomplete) |" in text
-    # Table 2: team r_int finals (-0.5 - 0.2) / 2, (-0.5 - 0.3) / 2 -> -0.375 +- 0.035 raw;
-    # added = 0.05 x raw (plain mode, beta 0.05): -0.01875 +- 0.00177; |diff| 0.05 x 0.05.
-    t2 = [line for line in text.splitlines() if line.startswith("| sampling | -")][0]
-    assert t2 == ("| sampling | -0.019 ± 0.002 | -0.021 ± 0.002 | 0.0025 | -0.375 ± 0.035 | "
-                  "-0.425 ± 0.035 |")
-    assert "comparable to the *added* columns" in text
-    assert "These runs: beta 0.05 plain." in text
-    assert (args.docs / "sampling_team_return.png").is_file()
+def test_a_finished_run_gets_a_row_and_is_done_from_the_csv_alone(reproduce, tmp_path):
+    from reproduce_records import RunRecord, read_curve, read_records
+
+    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--steps", "12000",
+                 "--search-steps", "0", "--table3-steps", "0")
+    job = next(j for j in reproduce.plan(args) if j.key == "sampling_cohet_team_s1")
+    assert job.iterations == 2 and job.state(args.results) == "new"
+    trial = job.storage(args.results) / "exp" / "t0"
+    write_trial(trial, "cohet_team", 1, [NAN], ([-0.5], [-0.3]))
+    assert "stopped before 2 iterations" in reproduce.record(job, args, 10.0)
+    (job.storage(args.results) / "exp" / "tuner.pkl").write_bytes(b"")
+    assert job.state(args.results) == "resume"
+    shutil.rmtree(trial)  # ... and after --resume it has finished
+    write_trial(trial, "cohet_team", 1, [NAN, 8.0], ([-0.5, -0.2], [-0.3, -0.4]))
+    assert reproduce.record(job, args, 12.5) is None
+    (row,) = read_records(args.docs / "table1.csv", RunRecord)
+    assert (row.key, row.seed, row.iterations, row.env_steps) == (job.key, 1, 2, 12000)
+    assert (row.team_return, row.agent_return) == (8.0, 4.0)  # the only finite value
+    # raw r_int: agent means -0.4 and -0.3, final = mean of both = -0.35; added = 0.05 x raw
+    assert row.r_int_raw == pytest.approx(-0.35)
+    assert row.r_int_added == pytest.approx(-0.0175)
+    assert (row.beta, row.beta_mode, row.beta_source, row.wall_s) == ("0.05", "plain",
+                                                                      "authors", 12.5)
+    curve = read_curve(args.docs / "curves" / f"{job.key}.csv")
+    assert list(curve["env_steps"]) == [6000, 12000] and math.isnan(curve["team_return"][0])
+    assert job.key in reproduce.done_keys(args)  # no Tune folder needed from here on
+
+
+def test_sweep_runs_pending_jobs_and_skips_done_ones(reproduce, tmp_path, monkeypatch, capsys):
+    from reproduce_records import RunRecord, append_records
+
+    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--variants", "ippo",
+                 "hetgppo", "--seeds", "1", "--search-steps", "0", "--table3-steps", "0",
+                 "--jobs", "2", "--poll-s", "0.05")
+    done = RunRecord("sampling_ippo_s0", "table1", "sampling", "ippo", 2, "", "", "", 0, 34,
+                     204000, 1.0, 2.0, NAN, NAN, NAN, 1.0, "abc")
+    append_records(args.docs / "table1.csv", [done])
+    started = []
+    monkeypatch.setattr(reproduce, "command", lambda job, a, state: started.append(job.key)
+                        or [sys.executable, "-c", "pass"])
+    monkeypatch.setattr(reproduce, "record", lambda job, a, wall: None)
+    assert reproduce.sweep(args) == []
+    out = capsys.readouterr().out
+    assert started == ["sampling_hetgppo_s0"]
+    assert "1 of 2 jobs already done" in out and "jobs 2/2 done, ETA 0s" in out
+    monkeypatch.setattr(reproduce, "record", lambda job, a, wall: "it broke")
+    args.docs = tmp_path / "other_docs"
+    assert reproduce.sweep(args) == ["sampling_ippo_s0", "sampling_hetgppo_s0"]
+    assert "sampling_ippo_s0: FAILED (it broke)" in capsys.readouterr().out
+
+
+def test_report_intervals_and_verdicts(reproduce, tmp_path):
+    from reproduce_records import RunRecord, append_records
+
+    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--table3-steps", "0",
+                 "--search-steps", "0")
+
+    def row(variant, seed, agent_return, r_int=NAN):
+        beta, mode = ("20", "percent") if variant.startswith("cohet") else ("", "")
+        return RunRecord(f"sampling_{variant}_s{seed}", "table1", "sampling", variant, 3,
+                         beta, mode, "authors" if beta else "", seed, 34, 204000,
+                         agent_return, 3 * agent_return, r_int, r_int / 10, NAN, 60.0, "abc")
+
+    # hetgppo 1, 3 (mean 2); cohet_team 10, 11, 12, 11 (far above); cohet_self 1, 3 (equal);
+    # ippo 0, 0.5 -> ippo - hetgppo = -1.75, Welch: s^2/n 0.0625 + 1, nu ~ 1.12: contains 0
+    rows = [row("hetgppo", s, v) for s, v in enumerate((1.0, 3.0))]
+    rows += [row("cohet_team", s, v, -0.2) for s, v in enumerate((10.0, 11.0, 12.0, 11.0))]
+    rows += [row("cohet_self", s, v, -0.4) for s, v in enumerate((1.0, 3.0))]
+    rows += [row("ippo", s, v) for s, v in enumerate((0.0, 0.5))]
+    append_records(args.docs / "table1.csv", rows)
+    (args.docs / "curves").mkdir(parents=True)
+    for seed in (0, 1):  # learning curves of hetgppo only
+        (args.docs / "curves" / f"sampling_hetgppo_s{seed}.csv").write_text(
+            "iteration,env_steps,team_return,agent_return,r_int_raw,r_int_added,dynamics_loss\n"
+            f"1,6000,,,,,\n2,12000,{3 * seed},{seed},,,\n")
+    text = reproduce_report_text(reproduce, args)
+    # hetgppo: mean 2, s = 1.414, t_{.975,1} = 12.706 -> 2 +- 12.706 (-10.7, 14.7)
+    assert "| sampling | hetgppo |  | 2 ± 1.4 [-10.7, 14.7] (n=2) | 17.81 |" in text
+    # team - hetgppo = 9: s^2/n = (2/3)/4 + 2/2 = 1.1667, se = 1.0801,
+    # nu = 1.1667^2 / (0.1667^2 / 3 + 1^2 / 1) = 1.349; t_{.975,1.349} ~ 7.1: 9 +- 7.6
+    team = next(line for line in text.splitlines() if "cohet_team - hetgppo" in line)
+    assert team == "| sampling | cohet_team - hetgppo | +17.1 | 9 [1.37, 16.6] | reproduced |"
+    # paper 34.86 - 17.81 = +17.05
+    self_line = next(line for line in text.splitlines() if "cohet_self - hetgppo" in line)
+    assert "| 0 [" in self_line and self_line.endswith("not decidable at this budget |")
+    assert "1/294 of the paper's 6e7" in text and "16 of 132" not in text
+    assert "| sampling | -0.02 ± 0 [-0.02, -0.02] (n=4) |" in text  # Table 2, team added
+    assert (args.docs / "figure3_sampling.png").is_file()
+
+
+def reproduce_report_text(reproduce, args) -> str:
+    from reproduce_report import write_report
+
+    return write_report(args).read_text()
+
+
+def test_verdict_reads_the_interval_against_the_papers_sign(reproduce):
+    from reproduce_report import verdict
+
+    above, below = [10.0, 11.0, 12.0, 11.0], [1.0, 2.0, 1.5, 1.0]
+    assert verdict(above, below, +1.0)[1] == "reproduced"
+    assert verdict(above, below, -1.0)[1] == "contradicted"
+    assert verdict([1.0, 3.0], [1.0, 3.0], +1.0)[1] == "not decidable at this budget"
+    assert verdict([1.0], [2.0, 3.0], +1.0) == ("n/a", "too few seeds")

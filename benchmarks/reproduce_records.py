@@ -1,0 +1,157 @@
+"""The campaign's records: one CSV row per finished run, and its learning curve.
+
+``benchmarks/reproduce.py`` writes them into ``--docs`` (default ``docs/reproduce``), which
+is committed: the rows are the results, and a run with a row is done, so a fresh checkout
+resumes the campaign where the committed rows stop (the Tune folders under ``results/``
+are not committed).
+
+- ``table1.csv`` / ``table3.csv``: :class:`RunRecord`, one row per run;
+- ``beta_search.csv``: :class:`SearchRecord`, one row per search trial;
+- ``curves/<key>.csv``: per training iteration, the run's env steps, returns, raw and added
+  r_int and dynamics loss (what Figures 3 and 4 are drawn from).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rllib_cohet.runs import (
+    AGENT_RETURN,
+    DYNAMICS_LOSS,
+    ENV_STEPS,
+    INTRINSIC_REWARD,
+    INTRINSIC_REWARD_ADDED,
+    ITERATION,
+    TEAM_RETURN,
+    Run,
+)
+
+#: curve column -> the Run metric it holds.
+CURVE_COLUMNS = {
+    "iteration": ITERATION,
+    "env_steps": ENV_STEPS,
+    "team_return": TEAM_RETURN,
+    "agent_return": AGENT_RETURN,
+    "r_int_raw": INTRINSIC_REWARD,
+    "r_int_added": INTRINSIC_REWARD_ADDED,
+    "dynamics_loss": DYNAMICS_LOSS,
+}
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """One finished run (a row of table1.csv / table3.csv); returns and r_int are *final*.
+
+    ``beta`` / ``beta_mode`` are what the run used (empty for IPPO and HetGPPO);
+    ``beta_source`` says where the beta came from: ``authors`` (the reference profile's
+    own) or ``searched`` (the beta search's pick).
+    """
+
+    key: str
+    table: str
+    scenario: str
+    variant: str
+    n_agents: int
+    beta: str
+    beta_mode: str
+    beta_source: str
+    seed: int
+    iterations: int
+    env_steps: int
+    agent_return: float
+    team_return: float
+    r_int_raw: float
+    r_int_added: float
+    dynamics_loss: float
+    wall_s: float
+    commit: str
+
+
+@dataclass(frozen=True)
+class SearchRecord:
+    """One trial of a beta search (a row of beta_search.csv); returns and r_int are final."""
+
+    scenario: str
+    variant: str
+    beta_mode: str
+    beta: float
+    seed: int
+    iterations: int
+    env_steps: int
+    agent_return: float
+    team_return: float
+    r_int_raw: float
+    r_int_added: float
+    commit: str
+
+
+def final_metrics(run: Run) -> dict[str, float]:
+    """The final values of a run (:meth:`Run.final`: mean of the last 3 with a value)."""
+    return {"agent_return": run.final(AGENT_RETURN), "team_return": run.final(TEAM_RETURN),
+            "r_int_raw": run.final(INTRINSIC_REWARD),
+            "r_int_added": run.final(INTRINSIC_REWARD_ADDED),
+            "dynamics_loss": run.final(DYNAMICS_LOSS)}
+
+
+def env_steps(run: Run) -> int:
+    """Env steps sampled by the run's last iteration (0 if none)."""
+    steps = run.metric(ENV_STEPS)
+    steps = steps[~np.isnan(steps)]
+    return int(steps[-1]) if len(steps) else 0
+
+
+def _cast(field: dataclasses.Field, text: str):
+    if field.type in ("int", int):
+        return int(float(text))
+    if field.type in ("float", float):
+        return float(text) if text not in ("", "nan") else math.nan
+    return text
+
+
+def read_records(path: Path, cls: type) -> list:
+    """The rows of ``path`` as ``cls`` records ([] if the file does not exist)."""
+    if not path.is_file():
+        return []
+    fields = dataclasses.fields(cls)
+    with path.open(newline="") as f:
+        return [cls(**{fl.name: _cast(fl, row[fl.name]) for fl in fields})
+                for row in csv.DictReader(f)]
+
+
+def append_records(path: Path, records: list) -> None:
+    """Appends ``records`` to ``path`` (with the header first if the file is new)."""
+    if not records:
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fields = [f.name for f in dataclasses.fields(records[0])]
+    new = not path.is_file()
+    with path.open("a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        if new:
+            writer.writeheader()
+        writer.writerows(dataclasses.asdict(r) for r in records)
+
+
+def write_curve(run: Run, path: Path) -> None:
+    """The run's per-iteration metrics (:data:`CURVE_COLUMNS`) as a CSV."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    columns = {name: run.metric(metric) for name, metric in CURVE_COLUMNS.items()}
+    with path.open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(list(columns))
+        for row in zip(*columns.values(), strict=True):
+            writer.writerow([f"{v:.6g}" if v == v else "" for v in row])
+
+
+def read_curve(path: Path) -> dict[str, np.ndarray]:
+    """A curve CSV back as ``{column: values}`` (NaN where empty)."""
+    with path.open(newline="") as f:
+        rows = list(csv.DictReader(f))
+    return {name: np.array([float(r[name]) if r[name] else math.nan for r in rows])
+            for name in CURVE_COLUMNS}

@@ -1,0 +1,115 @@
+"""Confidence intervals over seeds: a cell's mean and the difference of two variants' means.
+
+Used by ``benchmarks/reproduce.py`` for Table 1. With n seeds x_1 .. x_n (sample mean
+x̄, sample standard deviation s, n - 1 degrees of freedom), the two-sided 95% interval of
+the mean is Student's t interval
+
+    x̄ ± t_{0.975, n-1} · s / sqrt(n).
+
+The difference of two variants' means (e.g. CoHet_team minus HetGPPO, seeds not paired) is
+Welch's interval, which does not assume equal variances:
+
+    d = x̄_a - x̄_b,    se = sqrt(s_a² / n_a + s_b² / n_b),
+    ν = se⁴ / ((s_a² / n_a)² / (n_a - 1) + (s_b² / n_b)² / (n_b - 1))   (Welch-Satterthwaite),
+    d ± t_{0.975, ν} · se.
+
+An interval needs at least two values (one value: a NaN interval). When both samples have
+zero spread, se = 0 and the interval is the point d (ν is then undefined and reported as
+NaN). ``scipy`` (a Ray dependency) gives the t quantiles.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Interval:
+    """An estimate with its two-sided confidence interval ``[low, high]``."""
+
+    estimate: float
+    low: float
+    high: float
+    n: int
+
+    @property
+    def excludes_zero(self) -> bool:
+        """True when the whole interval lies on one side of 0 (NaN intervals: False)."""
+        return self.low > 0 or self.high < 0
+
+    def __str__(self) -> str:
+        if math.isnan(self.low):
+            return f"{self.estimate:.3g} [n/a]"
+        return f"{self.estimate:.3g} [{self.low:.3g}, {self.high:.3g}]"
+
+
+def _finite(values: Sequence[float]) -> list[float]:
+    return [float(v) for v in values if v == v and not math.isinf(v)]
+
+
+def _t(level: float, dof: float) -> float:
+    from scipy.stats import t
+
+    return float(t.ppf(0.5 + level / 2, dof))
+
+
+def mean_interval(values: Sequence[float], level: float = 0.95) -> Interval:
+    """Student's t interval of the mean of ``values`` (NaN and inf left out).
+
+    Raises:
+        ValueError: ``values`` has no finite value, or ``level`` is not in (0, 1).
+    """
+    _check_level(level)
+    x = _finite(values)
+    if not x:
+        raise ValueError("mean_interval needs at least one finite value")
+    mean = statistics.fmean(x)
+    if len(x) < 2:
+        return Interval(mean, math.nan, math.nan, len(x))
+    half = _t(level, len(x) - 1) * statistics.stdev(x) / math.sqrt(len(x))
+    return Interval(mean, mean - half, mean + half, len(x))
+
+
+def welch_difference(a: Sequence[float], b: Sequence[float], level: float = 0.95) -> Interval:
+    """Welch's interval of mean(a) - mean(b) (NaN and inf left out); ``n`` is len(a) + len(b).
+
+    Raises:
+        ValueError: ``a`` or ``b`` has no finite value, or ``level`` is not in (0, 1).
+    """
+    _check_level(level)
+    xa, xb = _finite(a), _finite(b)
+    if not xa or not xb:
+        raise ValueError("welch_difference needs at least one finite value on each side")
+    diff = statistics.fmean(xa) - statistics.fmean(xb)
+    n = len(xa) + len(xb)
+    if len(xa) < 2 or len(xb) < 2:
+        return Interval(diff, math.nan, math.nan, n)
+    se = math.sqrt(sum(_variances_of_means(xa, xb)))
+    if se == 0:
+        return Interval(diff, diff, diff, n)
+    half = _t(level, welch_dof(xa, xb)) * se
+    return Interval(diff, diff - half, diff + half, n)
+
+
+def welch_dof(a: Sequence[float], b: Sequence[float]) -> float:
+    """Welch-Satterthwaite ν of :func:`welch_difference` (NaN when se = 0 or a side has < 2)."""
+    xa, xb = _finite(a), _finite(b)
+    if len(xa) < 2 or len(xb) < 2:
+        return math.nan
+    va, vb = _variances_of_means(xa, xb)
+    if va + vb == 0:
+        return math.nan
+    return (va + vb) ** 2 / (va**2 / (len(xa) - 1) + vb**2 / (len(xb) - 1))
+
+
+def _variances_of_means(xa: list[float], xb: list[float]) -> tuple[float, float]:
+    """s_a² / n_a and s_b² / n_b."""
+    return statistics.variance(xa) / len(xa), statistics.variance(xb) / len(xb)
+
+
+def _check_level(level: float) -> None:
+    if not 0 < level < 1:
+        raise ValueError(f"confidence level must be in (0, 1), got {level}")

@@ -1,0 +1,75 @@
+"""Confidence intervals of rllib_cohet.confidence, against numbers worked out by hand.
+
+t quantiles from a printed table: t_{0.975, 3} = 3.182446, t_{0.975, 2} = 4.302653.
+"""
+
+import math
+
+import pytest
+
+from rllib_cohet.confidence import Interval, mean_interval, welch_difference, welch_dof
+
+
+def test_mean_interval_four_values():
+    # mean 2.5; s^2 = (2.25 + 0.25 + 0.25 + 2.25) / 3 = 5/3; se = sqrt(5/3 / 4) = 0.645497
+    # half width = 3.182446 * 0.645497 = 2.054262
+    ci = mean_interval([1.0, 2.0, 3.0, 4.0])
+    assert ci.estimate == pytest.approx(2.5)
+    assert ci.low == pytest.approx(2.5 - 2.054262, abs=1e-5)
+    assert ci.high == pytest.approx(2.5 + 2.054262, abs=1e-5)
+    assert ci.n == 4 and ci.excludes_zero
+
+
+def test_mean_interval_skips_nan_and_needs_two_values():
+    ci = mean_interval([3.0, math.nan])
+    assert ci.estimate == 3.0 and ci.n == 1 and math.isnan(ci.low) and not ci.excludes_zero
+    with pytest.raises(ValueError, match="at least one finite"):
+        mean_interval([math.nan])
+    with pytest.raises(ValueError, match=r"level must be in \(0, 1\), got 95"):
+        mean_interval([1.0, 2.0], level=95)
+
+
+def test_mean_interval_no_spread_is_a_point():
+    ci = mean_interval([-2.0, -2.0, -2.0])
+    assert (ci.low, ci.high) == (-2.0, -2.0) and ci.excludes_zero
+
+
+def test_welch_equal_variances():
+    # a = [1, 3]: mean 2, s^2 = 2; b = [0, 2]: mean 1, s^2 = 2. s^2/n = 1 each, se = sqrt(2),
+    # nu = (1 + 1)^2 / (1^2 / 1 + 1^2 / 1) = 2; half = 4.302653 * sqrt(2) = 6.084870
+    ci = welch_difference([1.0, 3.0], [0.0, 2.0])
+    assert ci.estimate == pytest.approx(1.0)
+    assert (ci.low, ci.high) == pytest.approx((1.0 - 6.084870, 1.0 + 6.084870), abs=1e-5)
+    assert not ci.excludes_zero and ci.n == 4
+    assert welch_dof([1.0, 3.0], [0.0, 2.0]) == pytest.approx(2.0)
+
+
+def test_welch_unequal_variances_dof():
+    # a: s^2/n = (5/3)/4 = 0.416667; b = [2, 4, 6]: s^2 = 4, s^2/n = 1.333333
+    # nu = 1.75^2 / (0.416667^2 / 3 + 1.333333^2 / 2) = 3.0625 / 0.946759 = 3.234719
+    assert welch_dof([1, 2, 3, 4], [2, 4, 6]) == pytest.approx(3.234719, abs=1e-5)
+    ci = welch_difference([1, 2, 3, 4], [2, 4, 6])
+    assert ci.estimate == pytest.approx(-1.5)
+    se = math.sqrt(1.75)
+    # nu between 3 and 4, so the half width lies between t_{.975,4} se and t_{.975,3} se
+    assert 2.776445 * se < ci.high - ci.estimate < 3.182446 * se
+
+
+def test_welch_separated_samples_exclude_zero():
+    ci = welch_difference([10.0, 11.0, 12.0, 11.0], [1.0, 2.0, 1.5, 1.0])
+    assert ci.low > 0 and ci.excludes_zero
+
+
+def test_welch_edge_cases():
+    point = welch_difference([2.0, 2.0], [1.0, 1.0])  # no spread on either side
+    assert (point.estimate, point.low, point.high) == (1.0, 1.0, 1.0)
+    assert math.isnan(welch_dof([2.0, 2.0], [1.0, 1.0]))
+    one = welch_difference([2.0], [1.0, 3.0])  # one seed on one side: no interval
+    assert one.estimate == 0.0 and math.isnan(one.high)
+    with pytest.raises(ValueError, match="each side"):
+        welch_difference([], [1.0])
+
+
+def test_interval_text():
+    assert str(Interval(0.5, 0.25, 0.75, 4)) == "0.5 [0.25, 0.75]"
+    assert str(Interval(0.5, math.nan, math.nan, 1)) == "0.5 [n/a]"
