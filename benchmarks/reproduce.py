@@ -9,7 +9,7 @@ What it runs, in this order per scenario (``--scenarios``, in the order given):
    seed, so a campaign cut off has even cells), CoHet at the authors' beta (20, percent);
 2. **beta search** (``tune_experiments/beta_search.py``, a Ray Tune grid): CoHet_team and
    CoHet_self, ``intrinsic.beta_mode: percent`` over ``--search-percent`` (5 20 50) and
-   ``plain`` over ``--search-plain`` (0.01 0.1), on seeds ``--search-seeds`` (100 101, not
+   ``plain`` over ``--search-plain`` (0.1 1), on seeds ``--search-seeds`` (100 101, not
    the reported ones), ``--search-steps`` env steps per trial. The pick per scenario and
    variant is the (beta, mode) with the best mean final agent return;
 3. **Table 1 at the searched beta**: CoHet again, same seeds, where the search picked
@@ -34,15 +34,21 @@ with a row is done. A run cut off mid-way continues from its last checkpoint
 (``--checkpoint-freq``) with ``rllib train --resume`` when its Tune folder under
 ``--results`` is still there, and starts again when it is not. ``--report-only`` (and the
 end of every sweep) writes docs/results.md and the figures from the CSVs alone.
+
+Stopping: SIGTERM or Ctrl-C stops the runs and exits (they resume from their checkpoints);
+``touch <results>/STOP`` lets the running runs finish and starts no new ones (the next
+sweep removes the file).
 """
 
 from __future__ import annotations
 
 import argparse
 import datetime
+import functools
 import json
 import math
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -72,13 +78,23 @@ SCENARIOS = ("flocking", "navigation", "reverse_transport", "sampling", "joint_p
 VARIANTS = {"ippo": "ippo", "hetgppo": "hetgppo", "cohet_team": "team", "cohet_self": "self"}
 COHET = ("cohet_team", "cohet_self")
 PROFILES = {"reference": "configs/reference", "project": "configs"}
-#: The reference profile's beta (the authors' scripts, every scenario).
-AUTHORS_BETA = (20.0, "percent")
+
+
+@functools.cache
+def profile_beta(config: str) -> tuple[float, str]:
+    """(beta, beta_mode) of a CoHet experiment file: the profile's own (reference: the
+    authors'; 20 percent, reverse transport 100 plain)."""
+    from rllib_cohet.experiment import load_experiment
+
+    intrinsic = load_experiment(ROOT / config).settings.intrinsic
+    return float(intrinsic.beta), str(intrinsic.beta_mode)
 TABLE3_AGENTS = (1, 2, 3, 4, 8, 16)
 #: One JSON line per sweep start (date, commit, command), for the report's caption.
 SWEEP_LOG = "sweep_log.jsonl"
 TABLES = {"table1": "table1.csv", "table3": "table3.csv"}
 SEARCH_CSV = "beta_search.csv"
+#: A file of this name in ``--results`` makes a sweep end after the runs it has started.
+STOP_FILE = "STOP"
 
 
 @dataclass(frozen=True)
@@ -166,7 +182,7 @@ def plan(args: argparse.Namespace) -> list[Job]:
                                         betas=tuple(betas)))
         for v in (v for v in COHET if v in args.variants):
             pick = chosen_beta(searched, s, v)
-            if pick is None or pick == AUTHORS_BETA:
+            if pick is None or pick == profile_beta(f"{folder}/{s}_{VARIANTS[v]}.yaml"):
                 continue
             beta, mode = pick
             extra = (f"intrinsic.beta={beta:g}", f"intrinsic.beta_mode={mode}")
@@ -300,7 +316,27 @@ def sweep(args: argparse.Namespace) -> list[str]:
     running: dict[str, tuple[Job, subprocess.Popen, float]] = {}
     failed: list[str] = []
     finished: set[str] = set()
+    stop_file = args.results / STOP_FILE
+    if stop_file.exists():
+        stop_file.unlink()
+        print(f"  removed {stop_file} (left by the sweep before)", flush=True)
+
+    def terminate(signum: int, frame) -> None:
+        """SIGTERM / SIGINT: stop the runs (they resume from their checkpoints), then exit."""
+        for _, proc, _ in running.values():
+            proc.terminate()
+        for _, proc, _ in running.values():
+            proc.wait()
+        sys.exit(f"stopped by signal {signum}: {len(running)} run(s) will resume from their "
+                 f"last checkpoint")
+
+    signal.signal(signal.SIGTERM, terminate)
+    signal.signal(signal.SIGINT, terminate)
     while todo or running:
+        if todo and stop_file.exists():
+            print(f"  {stop_file} exists: no new jobs; waiting for {len(running)} to end",
+                  flush=True)
+            todo = []
         while todo and len(running) < args.jobs:
             job = todo.pop(0)
             state = job.state(args.results)
@@ -321,16 +357,18 @@ def sweep(args: argparse.Namespace) -> list[str]:
                 continue
             del running[key]
             wall = time.perf_counter() - t0
-            why = record(job, args, wall) if proc.returncode == 0 else (
-                f"exit {proc.returncode}, see {logs / (key + '.log')}")
+            why = record(job, args, wall)  # a run that reached its budget counts, whatever
+            if why and proc.returncode:    # the exit code (e.g. a resume of a finished run)
+                why = f"exit {proc.returncode}, see {logs / (key + '.log')}; {why}"
             if why:
                 failed.append(key)
                 print(f"  {key}: FAILED ({why}) after {wall:.0f} s", flush=True)
             else:
                 finished.add(key)
                 print(f"  {key}: done in {wall:.0f} s; {progress.finished()}", flush=True)
-            todo, total = _pending(args, set(failed) | set(running) | finished)
-            progress.total = total
+            if not stop_file.exists():
+                todo, total = _pending(args, set(failed) | set(running) | finished)
+                progress.total = total
     return failed
 
 
@@ -362,7 +400,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--search-seeds", type=int, nargs="+", default=[100, 101],
                    help="consecutive seeds of the search (default 100 101)")
     p.add_argument("--search-percent", type=float, nargs="*", default=[5.0, 20.0, 50.0])
-    p.add_argument("--search-plain", type=float, nargs="*", default=[0.01, 0.1])
+    p.add_argument("--search-plain", type=float, nargs="*", default=[0.1, 1.0])
     p.add_argument("--table3-steps", type=int, default=204000,
                    help="env steps per Table-3 run (0: skip Table 3)")
     p.add_argument("--table3-seeds", type=int, default=2)
@@ -409,10 +447,10 @@ def main() -> None:
     if not args.report_only:
         args.results.mkdir(parents=True, exist_ok=True)
         args.docs.mkdir(parents=True, exist_ok=True)
+        now = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="minutes")
         with (args.docs / SWEEP_LOG).open("a") as f:
-            f.write(json.dumps({"date": datetime.datetime.now(datetime.UTC).isoformat(
-                timespec="minutes"), "commit": _git_commit(), "command": " ".join(_argv())})
-                + "\n")
+            f.write(json.dumps({"date": now, "commit": _git_commit(),
+                                "command": " ".join(_argv())}) + "\n")
         failed = sweep(args)
         if args.dry_run:
             print("dry run: " + (f"FAILED {failed}" if failed else "every job ran"))

@@ -214,7 +214,8 @@ def write_report(args: argparse.Namespace) -> Path:
         "timeline, and **1000 x 60000 = 6e7 env steps in total per run**. Every budget below "
         "is in env steps in total and as a fraction of 6e7.", "",
         f"- Table 1 and Table 2: {_budget(iters, args.batch)}; seeds 0..{args.seeds - 1}.",
-        f"- Beta search: {_budget(iters_search, args.batch)}; seeds "
+        f"- Beta search: {_budget(iters_search, args.batch).replace('per run', 'per trial')}; "
+        "seeds "
         f"{', '.join(map(str, args.search_seeds))}." if iters_search else "- Beta search: off.",
         f"- Table 3: {_budget(iters3, args.batch)}; seeds 0..{args.table3_seeds - 1}."
         if iters3 else "- Table 3: off.",
@@ -306,7 +307,7 @@ def write_report(args: argparse.Namespace) -> Path:
 
     L += ["", "## Beta search", "",
           "Mean final agent return over the search seeds per (beta, mode); the pick is the "
-          "best mean (the authors' 20 percent is also run in Table 1 whatever the pick).", "",
+          "best mean (the authors' beta is also run in Table 1 whatever the pick).", "",
           "| scenario | variant | mode | beta: mean agent return (trials) | pick |",
           "|---|---|---|---|---|"]
     for s in args.scenarios:
@@ -333,12 +334,13 @@ def write_report(args: argparse.Namespace) -> Path:
           "--envs 300 \\",
           "    --search-steps 6000000 --table3-steps 60000000 --jobs 1 \\",
           "    --set environment.device=cuda --set runner.num_gpus_per_learner=1",
-          "# a Ray cluster (tune_experiments/cluster/*.yaml): from the head, or as a Ray job",
-          "ray submit tune_experiments/cluster/aws.yaml benchmarks/reproduce.py -- "
-          "--ray-address auto \\",
-          "    --steps 60000000 --batch 60000 --envs 300 --jobs 32 --results ~/results/reproduce",
-          "ray job submit --working-dir . -- python benchmarks/reproduce.py --ray-address auto "
-          "\\",
+          "# a Ray cluster (tune_experiments/cluster/*.yaml, which install this checkout in",
+          "# ~/rllib-cohet on every node): on the head, all runs at once",
+          "ray exec tune_experiments/cluster/aws.yaml 'cd ~/rllib-cohet && OMP_NUM_THREADS=1 \\",
+          "    python benchmarks/reproduce.py --ray-address auto --steps 60000000 --batch 60000 \\",
+          "    --envs 300 --jobs 32' --tmux",
+          "# or as a Ray job from this checkout, through the dashboard's SSH tunnel",
+          "ray job submit --working-dir . -- python benchmarks/reproduce.py --ray-address auto \\",
           "    --steps 60000000 --batch 60000 --envs 300 --jobs 32",
           "```", "",
           "The CUDA flags have not run on a GPU in this project (no GPU machine was lent); "

@@ -87,6 +87,10 @@ def test_chosen_beta_is_the_best_mean_and_adds_searched_runs(reproduce, tmp_path
     assert reproduce.chosen_beta(rows, "sampling", "cohet_team") == (0.1, "plain")
     assert reproduce.chosen_beta(rows, "sampling", "cohet_self") == (20.0, "percent")
     assert reproduce.chosen_beta(rows, "navigation", "cohet_team") is None
+    # the authors' beta comes from the profile's file: reverse transport's is 100, plain
+    assert reproduce.profile_beta("configs/reference/sampling_team.yaml") == (20.0, "percent")
+    assert reproduce.profile_beta("configs/reference/reverse_transport_self.yaml") == (
+        100.0, "plain")
     append_records(args.docs / "beta_search.csv", rows)
     jobs = reproduce.plan(args)
     searched = [j for j in jobs if j.beta_source == "searched"]
@@ -144,7 +148,17 @@ def test_sweep_runs_pending_jobs_and_skips_done_ones(reproduce, tmp_path, monkey
     out = capsys.readouterr().out
     assert started == ["sampling_hetgppo_s0"]
     assert "1 of 2 jobs already done" in out and "jobs 2/2 done, ETA 0s" in out
+    # a STOP file: the job started goes on, no new one starts; the next sweep removes it
+    (args.results / "STOP").write_text("")
+    monkeypatch.setattr(reproduce, "command", lambda job, a, state: started.append(job.key)
+                        or (args.results / "STOP").write_text("") or [sys.executable, "-c", "pass"])
+    args.docs, args.jobs, started[:] = tmp_path / "docs_stop", 1, []
+    assert reproduce.sweep(args) == []
+    assert started == ["sampling_ippo_s0"] and (args.results / "STOP").exists()
+    assert "STOP exists: no new jobs" in capsys.readouterr().out
     monkeypatch.setattr(reproduce, "record", lambda job, a, wall: "it broke")
+    monkeypatch.setattr(reproduce, "command", lambda job, a, state: [sys.executable, "-c", "pass"])
+    args.jobs = 2
     args.docs = tmp_path / "other_docs"
     assert reproduce.sweep(args) == ["sampling_ippo_s0", "sampling_hetgppo_s0"]
     assert "sampling_ippo_s0: FAILED (it broke)" in capsys.readouterr().out
