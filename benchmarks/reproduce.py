@@ -270,10 +270,18 @@ def record(job: Job, args: argparse.Namespace, wall_s: float) -> str | None:
         beta=f"{float(cohet['beta']):g}" if "beta" in cohet else "",
         beta_mode=str(cohet.get("beta_mode", "")) if cohet else "",
         beta_source=job.beta_source, seed=job.seed, iterations=run.iterations,
-        env_steps=env_steps(run), wall_s=round(wall_s, 1), commit=commit,
+        env_steps=env_steps(run), wall_s=round(training_seconds(run, wall_s), 1), commit=commit,
         **final_metrics(run))])
     write_curve(run, args.docs / "curves" / f"{job.key}.csv")
     return None
+
+
+def training_seconds(run, wall_s: float) -> float:
+    """Tune's ``time_total_s`` of the run's last iteration (its training time, summed over
+    resumes), else ``wall_s`` (the subprocess's wall seconds)."""
+    total = run.metric("time_total_s")
+    total = total[total == total]
+    return float(total[-1]) if len(total) else wall_s
 
 
 def build_all(jobs: list[Job]) -> list[str]:

@@ -49,6 +49,7 @@ class RunRecord:
     """One finished run (a row of table1.csv / table3.csv); returns and r_int are *final*.
 
     ``beta`` / ``beta_mode`` are what the run used (empty for IPPO and HetGPPO);
+    ``wall_s`` is Tune's ``time_total_s`` (training seconds, over all resumes);
     ``beta_source`` says where the beta came from: ``authors`` (the reference profile's
     own) or ``searched`` (the beta search's pick).
     """

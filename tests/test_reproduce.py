@@ -8,6 +8,7 @@ import shutil
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from trial_files import write_trial
 
@@ -217,3 +218,12 @@ def test_verdict_reads_the_interval_against_the_papers_sign(reproduce):
     assert verdict(above, below, -1.0)[1] == "contradicted"
     assert verdict([1.0, 3.0], [1.0, 3.0], +1.0)[1] == "not decidable at this budget"
     assert verdict([1.0], [2.0, 3.0], +1.0) == ("n/a", "too few seeds")
+
+
+def test_training_seconds_come_from_tune_over_resumes(reproduce):
+    from rllib_cohet.runs import Run
+
+    run = Run(Path("t"), "e", "sampling", "ippo", 0, 2,
+              {"time_total_s": np.array([10.0, 21.5, NAN])})
+    assert reproduce.training_seconds(run, 3.0) == 21.5  # the last iteration that has one
+    assert reproduce.training_seconds(Run(Path("t"), "e", "s", "ippo", 0, 2, {}), 3.0) == 3.0
