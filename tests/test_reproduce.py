@@ -161,7 +161,7 @@ def test_sweep_runs_pending_jobs_and_skips_done_ones(reproduce, tmp_path, monkey
     monkeypatch.setattr(reproduce, "command", lambda job, a, state: [sys.executable, "-c", "pass"])
     args.jobs = 2
     args.docs = tmp_path / "other_docs"
-    assert reproduce.sweep(args) == ["sampling_ippo_s0", "sampling_hetgppo_s0"]
+    assert sorted(reproduce.sweep(args)) == ["sampling_hetgppo_s0", "sampling_ippo_s0"]
     assert "sampling_ippo_s0: FAILED (it broke)" in capsys.readouterr().out
 
 
