@@ -102,6 +102,9 @@ class TrialsDone(tune.Callback):
 def init_ray(address: str | None, num_cpus: int | None = None) -> bool:
     """Connects to ``address`` or starts a private local Ray (dashboard on 127.0.0.1 only).
 
+    A local start that misses Ray's fixed 30 s node registration window (a busy machine) is
+    retried (:func:`rllib_cohet.ray_start.ray_init`).
+
     A local run uses ``address="local"`` so that it never attaches to another user's Ray
     instance on the same machine; pass ``--ray-address auto`` to join a running cluster.
 
@@ -110,6 +113,8 @@ def init_ray(address: str | None, num_cpus: int | None = None) -> bool:
     """
     import ray
 
+    from rllib_cohet.ray_start import ray_init
+
     if ray.is_initialized():
         return False
     if address:
@@ -117,7 +122,7 @@ def init_ray(address: str | None, num_cpus: int | None = None) -> bool:
         # processes pin torch threads themselves (rllib_cohet.threads).
         ray.init(address=address)
     else:
-        ray.init(
+        ray_init(  # a start-up timeout on a busy machine: started again
             address="local",
             num_cpus=num_cpus or os.cpu_count() or 1,
             include_dashboard=False,

@@ -24,20 +24,14 @@ def ray_session():
     """One local Ray instance for the whole test session (2 CPUs, no dashboard)."""
     import ray
 
-    for attempt in range(3):
-        try:
-            ray.init(
-                num_cpus=2,
-                include_dashboard=False,
-                log_to_driver=False,
-                runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}},
-            )
-            break
-        except Exception as e:
-            # Ray gives its raylet a fixed 30 s to register (not configurable in 2.61); on a
-            # very busy machine that can pass. Start again rather than fail every Ray test.
-            if "timed out during startup" not in str(e) or attempt == 2:
-                raise
-            ray.shutdown()
+    from rllib_cohet.ray_start import ray_init
+
+    # Started again if its raylet misses Ray's fixed 30 s registration window (busy machine).
+    ray_init(
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        runtime_env={"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}},
+    )
     yield ray
     ray.shutdown()
