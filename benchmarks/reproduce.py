@@ -141,7 +141,7 @@ def chosen_beta(searched: list[SearchRecord], scenario: str,
     return max(scores, key=lambda k: (sum(scores[k]) / len(scores[k]), k))
 
 
-def searched_cells(searched: list[SearchRecord], args: argparse.Namespace) -> set[tuple]:
+def searched_cells(searched: list[SearchRecord]) -> set[tuple[str, str, str]]:
     """(scenario, variant, mode) of every search that has rows (done)."""
     return {(r.scenario, r.variant, r.beta_mode) for r in searched}
 
@@ -149,8 +149,8 @@ def searched_cells(searched: list[SearchRecord], args: argparse.Namespace) -> se
 def plan(args: argparse.Namespace) -> list[Job]:
     """Every job of the campaign, done or not, in the order they run.
 
-    Searched-beta Table 1 runs appear once the search of their scenario and variant has
-    rows in beta_search.csv.
+    Searched-beta Table 1 runs appear once every mode's search of their scenario and variant
+    has rows in beta_search.csv.
     """
     folder = PROFILES[args.profile]
     common = [f"config.train_batch_size_per_learner={args.batch}",
@@ -162,6 +162,9 @@ def plan(args: argparse.Namespace) -> list[Job]:
     common += args.set
     iters = math.ceil(args.steps / args.batch)
     searched = read_records(args.docs / SEARCH_CSV, SearchRecord)
+    done_searches = searched_cells(searched)
+    modes = [m for m, betas in (("percent", args.search_percent), ("plain", args.search_plain))
+             if betas]
     jobs: list[Job] = []
     for s in args.scenarios:
         for seed in range(args.seeds):  # seed-major: a cut-off campaign has even cells
@@ -181,6 +184,8 @@ def plan(args: argparse.Namespace) -> list[Job]:
                                         seed=args.search_seeds[0], beta_mode=mode,
                                         betas=tuple(betas)))
         for v in (v for v in COHET if v in args.variants):
+            if any((s, v, m) not in done_searches for m in modes):
+                continue  # the pick waits for every mode's search
             pick = chosen_beta(searched, s, v)
             if pick is None or pick == profile_beta(f"{folder}/{s}_{VARIANTS[v]}.yaml"):
                 continue
@@ -206,7 +211,7 @@ def done_keys(args: argparse.Namespace) -> set[str]:
     keys = {r.key for t, name in TABLES.items()
             for r in read_records(args.docs / name, RunRecord)}
     searched = read_records(args.docs / SEARCH_CSV, SearchRecord)
-    keys |= {f"{s}_{v}_{m}" for s, v, m in searched_cells(searched, args)}
+    keys |= {f"{s}_{v}_{m}" for s, v, m in searched_cells(searched)}
     return keys
 
 

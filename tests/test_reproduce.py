@@ -92,7 +92,9 @@ def test_chosen_beta_is_the_best_mean_and_adds_searched_runs(reproduce, tmp_path
     assert reproduce.profile_beta("configs/reference/sampling_team.yaml") == (20.0, "percent")
     assert reproduce.profile_beta("configs/reference/reverse_transport_self.yaml") == (
         100.0, "plain")
-    append_records(args.docs / "beta_search.csv", rows)
+    append_records(args.docs / "beta_search.csv", rows[:2])  # percent only: no pick yet
+    assert not [j for j in reproduce.plan(args) if j.beta_source == "searched"]
+    append_records(args.docs / "beta_search.csv", rows[2:])
     jobs = reproduce.plan(args)
     searched = [j for j in jobs if j.beta_source == "searched"]
     # only cohet_team's pick differs from the authors' (20, percent): 4 more seeds
