@@ -296,10 +296,11 @@ def write_report(args: argparse.Namespace) -> Path:
     L += ["", "## Figure 4: joint passage, dynamics loss and r_int", "",
           f"![figure 4]({rel}/{path.name})" if path else "(no joint passage CoHet runs yet)"]
 
-    L += ["", f"## Table 3: CoHet_team on navigation, 1-16 agents ({_budget(iters3, args.batch)})"
-          if iters3 else "", "", "| agents | agent return | raw r_int | paper |",
-          "|---|---|---|---|"]
-    for n in args.table3_agents:
+    if iters3:
+        L += ["", f"## Table 3: CoHet_team on navigation, 1-16 agents "
+              f"({_budget(iters3, args.batch)})", "",
+              "| agents | agent return | raw r_int | paper |", "|---|---|---|---|"]
+    for n in args.table3_agents if iters3 else ():
         rs = [r for r in t3 if r.n_agents == n]
         if rs:
             L.append(f"| {n} | {_cell([r.agent_return for r in rs])} | "
