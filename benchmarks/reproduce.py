@@ -6,7 +6,8 @@
 What it runs, in this order per scenario (``--scenarios``, in the order given):
 
 1. **Table 1**: IPPO, HetGPPO, CoHet_team, CoHet_self on seeds 0 .. ``--seeds`` - 1 (seed by
-   seed, so a campaign cut off has even cells), CoHet at the authors' beta (20, percent);
+   seed, so a campaign cut off has even cells), CoHet at the profile's own beta (reference:
+   the authors', 20 in percent mode; reverse transport 100, plain);
 2. **beta search** (``tune_experiments/beta_search.py``, a Ray Tune grid): CoHet_team and
    CoHet_self, ``intrinsic.beta_mode: percent`` over ``--search-percent`` (5 20 50) and
    ``plain`` over ``--search-plain`` (0.1 1), on seeds ``--search-seeds`` (100 101, not
