@@ -123,6 +123,11 @@ class Job:
         return "resume" if storage.is_dir() and any(storage.rglob("tuner.pkl")) else "new"
 
 
+def search_key(scenario: str, variant: str, mode: str) -> str:
+    """The key of one beta search (its folder under ``<results>/search``)."""
+    return f"{scenario}_{variant}_{mode}"
+
+
 def _beta_text(beta: float, mode: str) -> str:
     return f"b{beta:g}{mode}"
 
@@ -179,7 +184,7 @@ def plan(args: argparse.Namespace) -> list[Job]:
                 for mode, betas in (("percent", args.search_percent),
                                     ("plain", args.search_plain)):
                     if betas:
-                        jobs.append(Job("search", f"{s}_{v}_{mode}", s, v,
+                        jobs.append(Job("search", search_key(s, v, mode), s, v,
                                         f"{folder}/{s}_{VARIANTS[v]}.yaml", tuple(common),
                                         math.ceil(args.search_steps / args.batch),
                                         seed=args.search_seeds[0], beta_mode=mode,
@@ -209,10 +214,10 @@ def plan(args: argparse.Namespace) -> list[Job]:
 
 def done_keys(args: argparse.Namespace) -> set[str]:
     """Keys of the jobs with committed results (rows in the CSVs)."""
-    keys = {r.key for t, name in TABLES.items()
+    keys = {r.key for name in TABLES.values()
             for r in read_records(args.docs / name, RunRecord)}
     searched = read_records(args.docs / SEARCH_CSV, SearchRecord)
-    keys |= {f"{s}_{v}_{m}" for s, v, m in searched_cells(searched)}
+    keys |= {search_key(*cell) for cell in searched_cells(searched)}
     return keys
 
 

@@ -182,7 +182,8 @@ def _search_plot(path: Path, rows: list[SearchRecord], scenario: str) -> Path | 
 
 def write_report(args: argparse.Namespace) -> Path:
     """Writes ``args.results_md`` and the figures; returns the markdown's path."""
-    from reproduce import COHET, SEARCH_CSV, SWEEP_LOG, TABLES, VARIANTS, chosen_beta, plan
+    from reproduce import (COHET, SEARCH_CSV, SWEEP_LOG, TABLES, VARIANTS, chosen_beta,
+                           done_keys, plan)
 
     docs: Path = args.docs
     docs.mkdir(parents=True, exist_ok=True)
@@ -190,8 +191,7 @@ def write_report(args: argparse.Namespace) -> Path:
     t3 = read_records(docs / TABLES["table3"], RunRecord)
     searched = read_records(docs / SEARCH_CSV, SearchRecord)
     jobs = plan(args)
-    keys = {r.key for r in t1 + t3} | {f"{r.scenario}_{r.variant}_{r.beta_mode}"
-                                       for r in searched}
+    keys = done_keys(args)
     missing = [j for j in jobs if j.key not in keys]
     log = docs / SWEEP_LOG
     sweeps = [json.loads(line) for line in log.read_text().splitlines()] if log.is_file() else []
