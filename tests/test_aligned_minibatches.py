@@ -60,3 +60,22 @@ def test_unequal_agent_batches_are_refused():
     batch.policy_batches["agent_2"] = SampleBatch({"row": np.arange(ROWS - 1)})
     with pytest.raises(ValueError, match="equally long"):
         list(AlignedMiniBatchIterator(batch, minibatch_size=10, num_epochs=1))
+
+
+@pytest.mark.parametrize("size", [20, 25, 60, 70])
+def test_minibatches_are_the_rows_of_one_permutation_per_epoch(size):
+    """Slices of each epoch's gathered order, or (across an epoch's end) a row-by-row gather:
+    either way the rows, in order, of one fresh permutation per epoch, drawn when the epoch
+    ends (hand-computed here from the same seed). Sizes 20 and 60 divide the batch, 25 and 70
+    make minibatches that span two epochs."""
+    np.random.seed(0)
+    orders = [np.random.permutation(ROWS) for _ in range(8)]
+    expected = np.concatenate(orders)
+    minibatches = _run(AlignedMiniBatchIterator, epochs=3, size=size)
+    got = np.concatenate([mb.policy_batches["agent_1"]["row"] for mb in minibatches])
+    assert len(minibatches) == -(-3 * ROWS // size)
+    assert np.array_equal(got, expected[:len(got)])
+    assert all(len(mb.policy_batches["agent_1"]) == size for mb in minibatches)
+    for mb in minibatches:
+        b = mb.policy_batches["agent_1"]
+        assert np.array_equal(b["x"], b["row"] * 10 + 1)

@@ -6,6 +6,11 @@ from different timesteps (67% of rows were misaligned in a measurement). A GNN t
 such minibatches silently learns from other timesteps' neighbours. This iterator draws ONE
 permutation per epoch and takes the same rows from every module's batch, so row ``r`` of
 every module is the same sub-env at the same timestep in every minibatch.
+
+Each epoch's order is gathered once per module and column (one ``index_select`` each); the
+minibatches inside it are then slices of that copy (views). Only a minibatch that spans two
+epochs (or is larger than the batch) is gathered row by row. The rows and their order are the
+same either way.
 """
 
 from __future__ import annotations
@@ -41,6 +46,16 @@ def take_rows(batch: SampleBatch, rows: np.ndarray) -> SampleBatch:
     return out
 
 
+def slice_rows(batch: SampleBatch, start: int, stop: int) -> SampleBatch:
+    """The rows ``start`` to ``stop`` of ``batch`` (views of its tensors and arrays)."""
+    data = dict(batch)
+    infos = data.pop(Columns.INFOS, None)
+    out = SampleBatch(tree.map_structure(lambda v: v[start:stop], data))
+    if infos is not None:
+        out[Columns.INFOS] = infos[start:stop]
+    return out
+
+
 class AlignedMiniBatchIterator(MiniBatchCyclicIterator):
     """Cycles through equally long module batches in one shared (shuffled) row order.
 
@@ -73,20 +88,29 @@ class AlignedMiniBatchIterator(MiniBatchCyclicIterator):
         if any(Columns.SEQ_LENS in b for b in batches.values()):
             raise ValueError("AlignedMiniBatchIterator does not support recurrent batches.")
         n = next(iter(lengths.values()))
-        shuffle = self.shuffle
+        shuffle, size = self.shuffle, self.minibatch_size
         order = np.random.permutation(n) if shuffle else np.arange(n)
+        epoch: dict | None = None  # every module's batch in ``order`` (made when first used)
         cursor = 0
         for _ in range(self.num_total_minibatches):
-            rows, need = [], self.minibatch_size
-            while need > 0:
-                take = order[cursor : cursor + need]
-                rows.append(take)
-                need -= len(take)
-                cursor += len(take)
-                if cursor >= n:  # epoch done: a new shared order
-                    cursor = 0
-                    order = np.random.permutation(n) if shuffle else order
-            rows = np.concatenate(rows)
-            yield MultiAgentBatch(
-                {mid: take_rows(b, rows) for mid, b in batches.items()}, len(self.batch)
-            )
+            if cursor + size <= n:  # inside this epoch's order: views of one gather per epoch
+                if epoch is None:
+                    epoch = {mid: take_rows(b, order) for mid, b in batches.items()}
+                parts = {mid: slice_rows(b, cursor, cursor + size) for mid, b in epoch.items()}
+                cursor += size
+            else:  # across the end of an epoch (or larger than it): gathered row by row
+                rows, need = [], size
+                while need > 0:
+                    take = order[cursor : cursor + need]
+                    rows.append(take)
+                    need -= len(take)
+                    cursor += len(take)
+                    if cursor >= n:  # epoch done: a new shared order
+                        cursor, epoch = 0, None
+                        order = np.random.permutation(n) if shuffle else order
+                rows = np.concatenate(rows)
+                parts = {mid: take_rows(b, rows) for mid, b in batches.items()}
+            if cursor >= n:  # epoch done: a new shared order
+                cursor, epoch = 0, None
+                order = np.random.permutation(n) if shuffle else order
+            yield MultiAgentBatch(parts, len(self.batch))

@@ -108,13 +108,15 @@ class HetGPPOMultiRLModule(MultiRLModule):
         obs = self._stack(batch)
         h = self._trunk_output(obs, "policy")
         pi = StackedMLP.from_mlps([self._rl_modules[aid].pi for aid in self.agent_ids])
-        dist_inputs = pi(h)  # Omega_i(h_i)
-        out = {aid: {Columns.ACTION_DIST_INPUTS: dist_inputs[:, k]}
+        # Per-agent columns by one unbind (its backward stacks the agents' gradients; indexing
+        # each agent's column instead allocates and fills a zero [B, n, D] tensor per agent).
+        dist_inputs = pi(h).unbind(1)  # Omega_i(h_i)
+        out = {aid: {Columns.ACTION_DIST_INPUTS: dist_inputs[k]}
                for k, aid in enumerate(self.agent_ids)}
         if embeddings:  # the loss's value estimate Gamma_i(h_i) reads them
-            h_v = self._trunk_output(obs, "value") if self.separate_critic else h
+            h_v = (self._trunk_output(obs, "value") if self.separate_critic else h).unbind(1)
             for k, aid in enumerate(self.agent_ids):
-                out[aid][Columns.EMBEDDINGS] = h_v[:, k]
+                out[aid][Columns.EMBEDDINGS] = h_v[k]
         return out
 
     @override(MultiRLModule)
