@@ -90,3 +90,60 @@ def test_take_rows_gathers_tensor_and_array_columns_in_order():
     out = take_rows(batch, rows)
     assert torch.equal(out["t"], torch.tensor([[8.0, 9.0], [0.0, 1.0], [4.0, 5.0]]))
     assert out["a"].tolist() == [40, 0, 20]
+
+
+def _adam_pair(seed: int):
+    torch.manual_seed(seed)
+    nets = [torch.nn.Linear(4, 3), torch.nn.Linear(4, 2), torch.nn.Linear(2, 2)]
+    optims = [torch.optim.Adam(n.parameters(), lr=lr, fused=True)
+              for n, lr in zip(nets, (1e-3, 1e-3, 3e-4), strict=True)]
+    return nets, optims
+
+
+def test_fused_adam_step_is_bitwise_each_optimizers_own_step(monkeypatch):
+    """Equal settings share one functional-adam call (the first step, which makes the state,
+    is each optimizer's own); the parameters and state are bitwise those of optim.step()."""
+    import rllib_cohet.learners.fast_torch_learner as fast
+
+    calls = []
+    real_adam = fast.adam
+    monkeypatch.setattr(fast, "adam", lambda *a, **k: calls.append(len(a[0])) or real_adam(*a, **k))
+    (nets, optims), (ref_nets, ref_optims) = _adam_pair(0), _adam_pair(0)
+    x = torch.randn(5, 4)
+    for step in range(4):
+        for group in (nets, ref_nets):
+            for net in group:
+                net.zero_grad()
+                net(x[:, : net.in_features]).pow(2).sum().mul(step + 1).backward()
+        fast.fused_adam_step(optims)
+        for o in ref_optims:
+            o.step()
+    assert calls == [4, 2] * 3  # steps 2-4: lr 1e-3 (2 nets x weight, bias), lr 3e-4 (1 net)
+    for net, ref in zip(nets, ref_nets, strict=True):
+        for p, q in zip(net.parameters(), ref.parameters(), strict=True):
+            assert torch.equal(p, q) and not torch.equal(p, torch.zeros_like(p))
+    for o, r in zip(optims, ref_optims, strict=True):
+        for p, q in zip(o.param_groups[0]["params"], r.param_groups[0]["params"], strict=True):
+            assert torch.equal(o.state[p]["step"], r.state[q]["step"])
+            assert torch.equal(o.state[p]["exp_avg_sq"], r.state[q]["exp_avg_sq"])
+
+
+def test_fused_adam_step_leaves_hooked_or_other_optimizers_to_their_own_step(monkeypatch):
+    import rllib_cohet.learners.fast_torch_learner as fast
+
+    calls = []
+    monkeypatch.setattr(fast, "adam", lambda *a, **k: calls.append(a))
+    torch.manual_seed(0)
+    a, b = torch.nn.Linear(2, 2), torch.nn.Linear(2, 2)
+    hooked = torch.optim.Adam(a.parameters(), fused=True)
+    sgd = torch.optim.SGD(b.parameters(), lr=0.1)
+    seen = []
+    hooked.register_step_post_hook(lambda *_: seen.append("hook"))
+    for _ in range(2):
+        for net in (a, b):
+            net.zero_grad()
+            net(torch.ones(1, 2)).sum().backward()
+        before = b.weight.detach().clone()
+        fast.fused_adam_step([hooked, sgd])
+        assert torch.equal(b.weight, before - 0.1 * b.weight.grad)
+    assert seen == ["hook", "hook"] and calls == []
