@@ -246,14 +246,21 @@ def command(job: Job, args: argparse.Namespace, state: str) -> list[str]:
 
 
 def _git_commit() -> str:
+    """HEAD's short hash, ``-dirty`` when a tracked file outside ``docs/`` (where the
+    campaign's own records are written) differs from it."""
     def git(*a: str) -> str:
         return subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True).stdout
     commit = git("rev-parse", "--short", "HEAD").strip() or "unknown"
-    return commit + ("-dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
+    changed = git("status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)docs")
+    return commit + ("-dirty" if changed else "")
 
 
-def record(job: Job, args: argparse.Namespace, wall_s: float) -> str | None:
-    """Writes the finished ``job``'s rows (and curves); returns why not, if it did not finish."""
+def record(job: Job, args: argparse.Namespace, wall_s: float,
+           commit: str | None = None) -> str | None:
+    """Writes the finished ``job``'s rows (and curves); returns why not, if it did not finish.
+
+    ``commit``: the code the run's (last) subprocess started from (default: the current one).
+    """
     storage = job.storage(args.results)
     try:
         runs = find_runs([storage])
@@ -263,7 +270,7 @@ def record(job: Job, args: argparse.Namespace, wall_s: float) -> str | None:
     if short or not runs:
         return (f"{len(short)} of {len(runs)} trial(s) stopped before {job.iterations} "
                 f"iterations (see {storage})")
-    commit = _git_commit()
+    commit = commit or _git_commit()
     if job.kind == "search":
         rows = [SearchRecord(
             scenario=job.scenario, variant=job.variant, beta_mode=job.beta_mode,
@@ -332,7 +339,7 @@ def sweep(args: argparse.Namespace) -> list[str]:
     todo, total = _pending(args, set())
     progress = RunsProgress(total, label="jobs", done=total - len(todo))
     print(f"{progress.done} of {total} jobs already done ({args.docs})", flush=True)
-    running: dict[str, tuple[Job, subprocess.Popen, float]] = {}
+    running: dict[str, tuple[Job, subprocess.Popen, float, str]] = {}
     failed: list[str] = []
     finished: set[str] = set()
     stop_file = args.results / STOP_FILE
@@ -342,9 +349,9 @@ def sweep(args: argparse.Namespace) -> list[str]:
 
     def terminate(signum: int, frame) -> None:
         """SIGTERM / SIGINT: stop the runs (they resume from their checkpoints), then exit."""
-        for _, proc, _ in running.values():
+        for _, proc, _, _ in running.values():
             proc.terminate()
-        for _, proc, _ in running.values():
+        for _, proc, _, _ in running.values():
             proc.wait()
         sys.exit(f"stopped by signal {signum}: {len(running)} run(s) will resume from their "
                  f"last checkpoint")
@@ -369,15 +376,15 @@ def sweep(args: argparse.Namespace) -> list[str]:
                   f"{what})", flush=True)
             proc = subprocess.Popen(command(job, args, state), cwd=ROOT, stdout=log,
                                     stderr=subprocess.STDOUT)
-            running[job.key] = (job, proc, time.perf_counter())
+            running[job.key] = (job, proc, time.perf_counter(), _git_commit())
         time.sleep(args.poll_s)
-        for key, (job, proc, t0) in list(running.items()):
+        for key, (job, proc, t0, commit) in list(running.items()):
             if proc.poll() is None:
                 continue
             del running[key]
             wall = time.perf_counter() - t0
-            why = record(job, args, wall)  # a run that reached its budget counts, whatever
-            if why and proc.returncode:    # the exit code (e.g. a resume of a finished run)
+            why = record(job, args, wall, commit)  # a run that reached its budget counts,
+            if why and proc.returncode:  # whatever the exit code (e.g. a finished run resumed)
                 why = f"exit {proc.returncode}, see {logs / (key + '.log')}; {why}"
             if why:
                 failed.append(key)

@@ -120,9 +120,10 @@ def test_a_finished_run_gets_a_row_and_is_done_from_the_csv_alone(reproduce, tmp
     assert job.state(args.results) == "resume"
     shutil.rmtree(trial)  # ... and after --resume it has finished
     write_trial(trial, "cohet_team", 1, [NAN, 8.0], ([-0.5, -0.2], [-0.3, -0.4]))
-    assert reproduce.record(job, args, 12.5) is None
+    assert reproduce.record(job, args, 12.5, commit="abc1234") is None
     (row,) = read_records(args.docs / "table1.csv", RunRecord)
     assert (row.key, row.seed, row.iterations, row.env_steps) == (job.key, 1, 2, 12000)
+    assert row.commit == "abc1234"  # the code the run started from, not the one at its end
     assert (row.team_return, row.agent_return) == (8.0, 4.0)  # the only finite value
     # raw r_int: agent means -0.4 and -0.3, final = mean of both = -0.35; added = 0.05 x raw
     assert row.r_int_raw == pytest.approx(-0.35)
@@ -146,7 +147,7 @@ def test_sweep_runs_pending_jobs_and_skips_done_ones(reproduce, tmp_path, monkey
     started = []
     monkeypatch.setattr(reproduce, "command", lambda job, a, state: started.append(job.key)
                         or [sys.executable, "-c", "pass"])
-    monkeypatch.setattr(reproduce, "record", lambda job, a, wall: None)
+    monkeypatch.setattr(reproduce, "record", lambda job, a, wall, commit: None)
     assert reproduce.sweep(args) == []
     out = capsys.readouterr().out
     assert started == ["sampling_hetgppo_s0"]
@@ -159,7 +160,7 @@ def test_sweep_runs_pending_jobs_and_skips_done_ones(reproduce, tmp_path, monkey
     assert reproduce.sweep(args) == []
     assert started == ["sampling_ippo_s0"] and (args.results / "STOP").exists()
     assert "STOP exists: no new jobs" in capsys.readouterr().out
-    monkeypatch.setattr(reproduce, "record", lambda job, a, wall: "it broke")
+    monkeypatch.setattr(reproduce, "record", lambda job, a, wall, commit: "it broke")
     monkeypatch.setattr(reproduce, "command", lambda job, a, state: [sys.executable, "-c", "pass"])
     args.jobs = 2
     args.docs = tmp_path / "other_docs"
