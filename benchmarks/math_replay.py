@@ -4,8 +4,8 @@
 
 :mod:`arithmetic_floor` counts matmul FLOPs and divides by a matmul rate; that floor leaves out
 the elementwise work that the networks cannot skip (tanh and its backward on every hidden
-unit, the bias broadcast inside ``baddbmm``), which at widths of 64-128 costs about as much
-as the matmuls. This script measures that floor directly:
+unit, the bias broadcast inside ``baddbmm``): at the paper's scale tanh and its backward
+alone cost about a fifth of the matmuls. This script measures that floor directly:
 
 1. one warm-up ``algo.train()``; then the next iteration's ``Learner.update`` (the learner
    connector with GAE, every minibatch's forward, loss, backward and optimizer step) is timed
