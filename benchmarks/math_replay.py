@@ -133,7 +133,7 @@ def main() -> None:
     algo.stop()
     ray.shutdown()
     rows = sorted(((replay(name, shapes, n), name, shapes, n)
-                   for (name, shapes), n in calls.items()), reverse=True)
+                   for (name, shapes), n in calls.items()), key=lambda r: -r[0])
     math_s = sum(r[0] for r in rows)
     training = setting["training"]
     print(f"navigation, {variant}, {setting['n_agents']} agents, "
