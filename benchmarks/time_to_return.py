@@ -27,7 +27,6 @@ The BenchMARL side needs the virtual environment that ``peer_benchmarl.py`` crea
 from __future__ import annotations
 
 import argparse
-import csv
 import math
 import statistics
 import subprocess
@@ -36,7 +35,8 @@ import time
 from pathlib import Path
 
 import ray
-from peer_benchmarl import COMMON, DEFAULT_VENV, PAIRS, _peer_env, ensure_venv
+import torch
+from peer_benchmarl import COMMON, DEFAULT_VENV, PAIRS, _column, _peer_env, ensure_venv
 from training_iteration import load
 
 from rllib_cohet.config import build_ppo_config
@@ -70,13 +70,8 @@ def run_benchmarl(python: Path, model: tuple[str, ...], seed: int, iterations: i
     if done.returncode != 0:
         raise RuntimeError(f"BenchMARL failed ({done.returncode}):\n{done.stderr[-3000:]}")
     (scalars,) = folder.glob("*/*/scalars")
-
-    def column(name: str) -> list[float]:
-        with (scalars / name).open() as f:
-            return [float(row[1]) for row in csv.reader(f) if row]
-
-    return (column("collection_agents_reward_episode_reward_mean.csv"),
-            column("timers_iteration_time.csv"))
+    return (_column(scalars / "collection_agents_reward_episode_reward_mean.csv"),
+            _column(scalars / "timers_iteration_time.csv"))
 
 
 def run_ours(variant: str, seed: int, iterations: int, target: float) -> tuple[list, list]:
@@ -106,6 +101,7 @@ def main() -> None:
     parser.add_argument("--max-iterations", type=int, default=30)
     parser.add_argument("--venv", type=Path, default=DEFAULT_VENV)
     args = parser.parse_args()
+    torch.set_num_threads(1)
     python = ensure_venv(args.venv) if any(s.startswith("benchmarl") for s in args.setups) else None
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     print(f"navigation, BenchMARL's task settings; target per-agent return {args.target}; "
