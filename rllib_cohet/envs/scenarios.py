@@ -29,6 +29,8 @@ from typing import Any
 import vmas
 from vmas.simulator.scenario import BaseScenario
 
+from rllib_cohet.envs.joint_passage_scenario import JointPassageScenario
+
 #: The paper's six scenarios (heterogeneity presets and communication radii exist for these).
 PAPER_SCENARIOS: tuple[str, ...] = (
     "flocking", "navigation", "reverse_transport", "sampling", "joint_passage",
@@ -76,6 +78,19 @@ def scenario_class(name: str) -> type[BaseScenario]:
             f"Valid scenarios: {sorted(SCENARIOS)}, or package.module:ClassName for your own."
         )
     return importlib.import_module("vmas.scenarios." + name.replace("/", ".")).Scenario
+
+
+#: VMAS scenarios this package builds as its own subclass that computes the same numbers
+#: (rewards, observations: ``torch.equal``, tested) in less time; ``env:`` keeps VMAS's name.
+SAME_BUT_FASTER: dict[str, type[BaseScenario]] = {"joint_passage": JointPassageScenario}
+
+
+def scenario_to_build(name: str) -> BaseScenario:
+    """A new instance of the scenario ``name`` stands for (what VMAS's ``make_env`` gets).
+
+    :func:`scenario_class`'s class, or its stand-in in :data:`SAME_BUT_FASTER`.
+    """
+    return SAME_BUT_FASTER.get(name, scenario_class(name))()
 
 
 def _user_class(path: str) -> type[BaseScenario]:

@@ -19,7 +19,7 @@ import vmas
 
 from rllib_cohet.envs.heterogeneity import apply_traits, resolve_traits
 from rllib_cohet.envs.obs_layout import ObsLayout
-from rllib_cohet.envs.scenarios import check_scenario_kwargs, scenario_class
+from rllib_cohet.envs.scenarios import check_scenario_kwargs, scenario_to_build
 from rllib_cohet.settings import EnvSettings
 
 #: The paper's episode length.
@@ -101,7 +101,7 @@ class VmasBatch:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             self.env = vmas.make_env(
-                scenario_class(config.scenario)(),
+                scenario_to_build(config.scenario),
                 num_envs=num_envs,
                 device=config.device,
                 continuous_actions=True,
