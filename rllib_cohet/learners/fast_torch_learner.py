@@ -40,6 +40,8 @@ from ray.rllib.utils.typing import ParamDict
 from torch.optim.adam import adam
 from torch.optim.optimizer import _global_optimizer_post_hooks, _global_optimizer_pre_hooks
 
+from rllib_cohet.learners.joint_ppo_loss import JointPPOLossMixin
+
 
 def surely_finite(grads: list[torch.Tensor]) -> bool:
     """True if every entry of every tensor in ``grads`` is finite (one host sync).
@@ -147,5 +149,7 @@ class FastTorchLearnerMixin:
         return None
 
 
-class FastPPOTorchLearner(FastTorchLearnerMixin, PPOTorchLearner):
-    """RLlib's ``PPOTorchLearner`` with :class:`FastTorchLearnerMixin`'s optimizer step."""
+class FastPPOTorchLearner(FastTorchLearnerMixin, JointPPOLossMixin, PPOTorchLearner):
+    """RLlib's ``PPOTorchLearner`` with :class:`FastTorchLearnerMixin`'s optimizer step and,
+    for the agents of a joint module, the loss of
+    :class:`~rllib_cohet.learners.joint_ppo_loss.JointPPOLossMixin` (both RLlib's update)."""

@@ -1,0 +1,70 @@
+"""The joint PPO loss is RLlib's per-module PPO loss bit for bit: losses, metrics, update."""
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+
+from rllib_cohet.config import build_ppo_config
+from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
+
+SMALL = {"train_batch_size_per_learner": 600, "minibatch_size": 200, "num_epochs": 3}
+KL_COEFF = 0.2
+
+
+def _update(learner, episodes, state, joint: bool):
+    learner.set_state(state)
+    for coeff in learner.curr_kl_coeffs_per_module.values():  # not in the state: adapted
+        coeff.data.fill_(KL_COEFF)  # in place after each update
+    learner._joint_loss = joint
+    calls = []
+    group = learner._joint_group
+
+    def counted(*args):
+        calls.append(group(*args))
+        return calls[-1]
+
+    learner._joint_group = counted
+    np.random.seed(123)  # the aligned iterator's permutations
+    torch.manual_seed(123)
+    results = learner.update(episodes=copy.deepcopy(episodes), num_epochs=SMALL["num_epochs"],
+                             minibatch_size=SMALL["minibatch_size"],
+                             shuffle_batch_per_epoch=True)
+    del learner._joint_group
+    params = {f"{mid}/{k}": v.detach().clone() for mid, m in learner.module.items()
+              for k, v in m.named_parameters()}
+    return params, results, calls
+
+
+@pytest.mark.parametrize("variant, settings", [
+    ("cohet_team", {}),  # KL term off (the project profile), dynamics models on the side
+    ("hetgppo", {"use_kl_loss": True, "kl_coeff": KL_COEFF, "entropy_coeff": 0.01,
+                 "vf_clip_param": 0.5}),  # the reference profile's KL term, clipped values
+    ("ippo", {"use_kl_loss": True, "kl_coeff": KL_COEFF}),  # the fair IPPO: no messages
+])
+def test_joint_loss_update_is_rllibs_bit_for_bit(ray_session, variant, settings):
+    algo = build_ppo_config(
+        "navigation", variant, **{"max_steps": 10, "scenario_kwargs": {"n_agents": 3}},
+        num_envs_per_env_runner=30, **SMALL, **settings, seed=0,
+    ).build_algo()
+    learner = algo.learner_group._learner
+    episodes = algo.env_runner.sample(num_timesteps=SMALL["train_batch_size_per_learner"])
+    state = copy.deepcopy(learner.get_state())
+    reference, ref_results, ref_calls = _update(learner, episodes, state, joint=False)
+    joint, results, calls = _update(learner, episodes, state, joint=True)
+    algo.stop()
+    assert ref_calls == [] and len(calls) >= 9  # >= 3 epochs x 3 minibatches, all joint
+    assert all(g == ["agent_0", "agent_1", "agent_2"] for g in calls)
+    assert reference.keys() == joint.keys()
+    if variant == "cohet_team":
+        assert any(k.startswith(DYNAMICS_MODULE_ID) for k in joint)
+    for k in reference:
+        assert torch.equal(joint[k], reference[k]), k
+    for mid in ("agent_0", "agent_1", "agent_2"):  # the loss metrics RLlib logs per module
+        for key in ("policy_loss", "vf_loss", "vf_loss_unclipped", "vf_explained_var",
+                    "entropy", "mean_kl_loss", "curr_kl_coeff"):
+            if key == "curr_kl_coeff" and not settings.get("use_kl_loss"):
+                continue  # logged only with the KL term
+            theirs, ours = ref_results[mid][key], results[mid][key]
+            assert float(ours) == float(theirs), (mid, key, ours, theirs)
