@@ -41,6 +41,7 @@ from torch.optim.adam import adam
 from torch.optim.optimizer import _global_optimizer_post_hooks, _global_optimizer_pre_hooks
 
 from rllib_cohet.learners.joint_ppo_loss import JointPPOLossMixin
+from rllib_cohet.learners.kl_coeff_state import KLCoeffStateMixin
 
 
 def surely_finite(grads: list[torch.Tensor]) -> bool:
@@ -149,7 +150,11 @@ class FastTorchLearnerMixin:
         return None
 
 
-class FastPPOTorchLearner(FastTorchLearnerMixin, JointPPOLossMixin, PPOTorchLearner):
+class FastPPOTorchLearner(
+    KLCoeffStateMixin, FastTorchLearnerMixin, JointPPOLossMixin, PPOTorchLearner
+):
     """RLlib's ``PPOTorchLearner`` with :class:`FastTorchLearnerMixin`'s optimizer step and,
     for the agents of a joint module, the loss of
-    :class:`~rllib_cohet.learners.joint_ppo_loss.JointPPOLossMixin` (both RLlib's update)."""
+    :class:`~rllib_cohet.learners.joint_ppo_loss.JointPPOLossMixin` (both RLlib's update);
+    its KL coefficients are part of its state
+    (:class:`~rllib_cohet.learners.kl_coeff_state.KLCoeffStateMixin`)."""
