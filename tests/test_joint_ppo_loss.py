@@ -15,8 +15,10 @@ KL_COEFF = 0.2
 
 def _update(learner, episodes, state, joint: bool):
     learner.set_state(state)
-    for coeff in learner.curr_kl_coeffs_per_module.values():  # not in the state: adapted
-        coeff.data.fill_(KL_COEFF)  # in place after each update
+    # The state was taken before the first update made the KL coefficients (they are made on
+    # first use), so it does not reset the ones the reference update adapted.
+    for coeff in learner.curr_kl_coeffs_per_module.values():
+        coeff.data.fill_(KL_COEFF)
     learner._joint_loss = joint
     calls = []
     group = learner._joint_group
@@ -51,14 +53,18 @@ def test_joint_loss_update_is_rllibs_bit_for_bit(ray_session, variant, settings)
     learner = algo.learner_group._learner
     episodes = algo.env_runner.sample(num_timesteps=SMALL["train_batch_size_per_learner"])
     state = copy.deepcopy(learner.get_state())
+    before = {f"{mid}/{k}": v.detach().clone() for mid, m in learner.module.items()
+              for k, v in m.named_parameters()}
     reference, ref_results, ref_calls = _update(learner, episodes, state, joint=False)
     joint, results, calls = _update(learner, episodes, state, joint=True)
     algo.stop()
     assert ref_calls == [] and len(calls) >= 9  # >= 3 epochs x 3 minibatches, all joint
     assert all(g == ["agent_0", "agent_1", "agent_2"] for g in calls)
     assert reference.keys() == joint.keys()
+    moved = [k for k in before if not torch.equal(before[k], reference[k])]
+    assert len(moved) == len(before), sorted(set(before) - set(moved))  # all were trained
     if variant == "cohet_team":
-        assert any(k.startswith(DYNAMICS_MODULE_ID) for k in joint)
+        assert any(k.startswith(DYNAMICS_MODULE_ID) for k in moved)
     for k in reference:
         assert torch.equal(joint[k], reference[k]), k
     for mid in ("agent_0", "agent_1", "agent_2"):  # the loss metrics RLlib logs per module
