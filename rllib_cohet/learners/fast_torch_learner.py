@@ -155,6 +155,8 @@ class FastPPOTorchLearner(
 ):
     """RLlib's ``PPOTorchLearner`` with :class:`FastTorchLearnerMixin`'s optimizer step and,
     for the agents of a joint module, the loss of
-    :class:`~rllib_cohet.learners.joint_ppo_loss.JointPPOLossMixin` (both RLlib's update);
-    its KL coefficients are part of its state
+    :class:`~rllib_cohet.learners.joint_ppo_loss.JointPPOLossMixin` (both RLlib's update),
+    with RLlib's per-minibatch metrics logged once per update to the same reduced values
+    (:class:`~rllib_cohet.learners.per_update_metrics.PerUpdateMetricsMixin`, a base of the
+    joint loss); its KL coefficients are part of its state
     (:class:`~rllib_cohet.learners.kl_coeff_state.KLCoeffStateMixin`)."""

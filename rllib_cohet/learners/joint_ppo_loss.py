@@ -43,13 +43,14 @@ from ray.rllib.evaluation.postprocessing import Postprocessing
 from ray.rllib.utils.annotations import override
 from ray.rllib.utils.numpy import SMALL_NUMBER
 
+from rllib_cohet.learners.per_update_metrics import PerUpdateMetricsMixin
 from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule
 
 #: The PPO config fields the loss reads; the agents of one joint loss must agree on them.
 _LOSS_FIELDS = ("clip_param", "vf_clip_param", "vf_loss_coeff", "use_kl_loss", "use_critic")
 
 
-class JointPPOLossMixin:
+class JointPPOLossMixin(PerUpdateMetricsMixin):
     """Mixed in before a ``PPOTorchLearner`` subclass: one PPO loss call for all agents.
 
     ``_joint_loss = False`` (a class or instance attribute; tests only) gives RLlib's own
@@ -64,6 +65,7 @@ class JointPPOLossMixin:
         losses = self._joint_ppo_losses(group, fwd_out, batch) if group else {}
         rest = {mid: out for mid, out in fwd_out.items() if mid not in losses}
         if rest:
+            self.forget_last_values(rest)  # RLlib's loss logs these modules' metrics itself
             losses.update(super().compute_losses(fwd_out=rest, batch=batch))
         return losses
 
@@ -158,9 +160,9 @@ class JointPPOLossMixin:
                 ENTROPY_KEY: mean_entropy[k],
                 LEARNER_RESULTS_KL_KEY: mean_kl[k] if config.use_kl_loss else zero,
             }
-            # RLlib's log_dict(stats, key=mid, window=1), leaf by leaf without its tree walk
+            # RLlib's log_dict(stats, key=mid, window=1), logged once per update
             for name, value in stats.items():
-                self.metrics.log_value((mid, name), value, reduce="mean", window=1)
+                self.log_last_value((mid, name), value)
             losses[mid] = total[k]
         return losses
 
