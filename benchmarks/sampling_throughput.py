@@ -9,16 +9,19 @@ Navigation with 4 agents, at num_envs 32 / 128 / 512 / 2048, env-steps per secon
 4. the fast path: VmasEnvRunner over one VMAS env holding ``num_envs`` sub-envs.
 
 Both RLlib paths use RLlib's default PPO module per agent (MLP 2x256, tanh) and include
-building the episode objects. Prints each figure and the ratios fast/bare and fast/stock.
+building the episode objects. The bare loop and the fast path are measured ``--repeats``
+times in turns (each after a 2-step warm-up); prints the medians, the median of the rounds'
+fast/bare ratios with their range, and fast/stock.
 
     OMP_NUM_THREADS=1 python benchmarks/sampling_throughput.py [--num-envs 32 128 512 2048]
-        [--clock cpu]
+        [--repeats 3] [--clock cpu]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import statistics
 import time
 
 import torch
@@ -57,15 +60,21 @@ def bare_loop(num_envs: int, steps: int) -> float:
         for _ in range(N_AGENTS)
     ]
     obs = batch.reset(seed=0)
+
+    def loop(n_steps: int, obs: torch.Tensor) -> torch.Tensor:
+        with torch.no_grad():
+            for _ in range(n_steps):
+                outs = [policies[k](obs[:, k]) for k in range(N_AGENTS)]
+                loc, log_std = torch.stack(outs, dim=1).chunk(2, dim=-1)
+                a = torch.distributions.Normal(loc, log_std.exp()).sample().clamp(-1, 1)
+                obs, _, term, trunc = batch.step(a)
+                if bool((term | trunc).any()):
+                    obs = batch.reset_done(term | trunc)
+        return obs
+
+    obs = loop(2, obs)  # warm-up, as the RLlib paths get
     start = CLOCK[0]()
-    with torch.no_grad():
-        for _ in range(steps):
-            outs = [policies[k](obs[:, k]) for k in range(N_AGENTS)]
-            loc, log_std = torch.stack(outs, dim=1).chunk(2, dim=-1)
-            a = torch.distributions.Normal(loc, log_std.exp()).sample().clamp(-1, 1)
-            obs, _, term, trunc = batch.step(a)
-            if bool((term | trunc).any()):
-                obs = batch.reset_done(term | trunc)
+    loop(steps, obs)
     return num_envs * steps / (CLOCK[0]() - start)
 
 
@@ -88,6 +97,8 @@ def main() -> None:
     parser.add_argument("--stock-env-steps", type=int, default=3000,
                         help="total env steps measured on the stock path (it is slow)")
     parser.add_argument("--clock", choices=sorted(CLOCKS), default="cpu")
+    parser.add_argument("--repeats", type=int, default=3,
+                        help="rounds of bare loop and fast path, in turns (medians printed)")
     args = parser.parse_args()
     CLOCK[0] = CLOCKS[args.clock]
     torch.set_num_threads(1)
@@ -98,12 +109,18 @@ def main() -> None:
     print(header + f" {'fast/bare':>9} {'fast/stock':>10}")
     for n in args.num_envs:
         raw = raw_vmas(n, args.steps)
-        bare = bare_loop(n, args.steps)
         stock = rllib_path("stock", n, max(2, args.stock_env_steps // n))
-        fast = rllib_path("batched", n, args.steps)
+        bares, fasts = [], []
+        for _ in range(args.repeats):  # in turns, so that a slow minute hits both
+            bares.append(bare_loop(n, args.steps))
+            fasts.append(rllib_path("batched", n, args.steps))
+        bare, fast = statistics.median(bares), statistics.median(fasts)
+        ratio = statistics.median(f / b for f, b in zip(fasts, bares, strict=True))
+        spread = f"{min(f / b for f, b in zip(fasts, bares)):.2f}-" \
+                 f"{max(f / b for f, b in zip(fasts, bares)):.2f}"
         print(f"{n:8d} {raw:10.0f} {bare:10.0f} {stock:9.0f} {fast:9.0f} "
-              f"{fast / bare:9.2f} {fast / stock:10.1f}  load %.2f" % os.getloadavg()[0],
-              flush=True)
+              f"{ratio:9.2f} {fast / stock:10.1f}  (fast/bare per round {spread}) "
+              "load %.2f" % os.getloadavg()[0], flush=True)
 
 
 if __name__ == "__main__":
