@@ -6,7 +6,7 @@ and the same for all modules and env steps: ``6 n + 2`` ``MetricsLogger.log_valu
 ``n`` modules), ``TorchLearner`` logs the minibatch's off-policyness (a masked mean per
 module), and PPO's loss logs six loss terms per module. At BenchMARL's navigation setting
 (675 minibatches of 3 agents per iteration) that is about 28,000 ``log_value`` calls, each a
-key lookup and a push, about a tenth of a whole iteration.
+key lookup and a push: 0.4 of the 7.8 CPU seconds of a fair-IPPO iteration there (README).
 
 What the reductions keep is known in advance, so :class:`PerUpdateMetricsMixin` records the
 minibatches' facts in plain Python and logs them after the last minibatch, before
