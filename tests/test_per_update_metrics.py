@@ -14,8 +14,16 @@ SMALL = {"train_batch_size_per_learner": 600, "minibatch_size": 200, "num_epochs
 KL_COEFF = 0.2
 
 
-def _update(learner, episodes, state, seq_no, per_update: bool):
+def _update(learner, episodes, state, seq_no, per_update: bool, alternate: bool = False):
     learner.set_state(state)
+    if alternate:  # every other minibatch (the last one too) takes RLlib's per-module loss
+        group, count = type(learner)._joint_group, [0]
+
+        def alternating(fwd_out, batch):
+            count[0] += 1
+            return group(learner, fwd_out, batch) if count[0] % 2 else []
+
+        learner._joint_group = alternating
     for coeff in learner.curr_kl_coeffs_per_module.values():  # made on first use, after the
         coeff.data.fill_(KL_COEFF)  # state was taken: set_state does not reset them
     learner._weights_seq_no = seq_no  # the off-policyness and the logged sequence number
@@ -33,6 +41,9 @@ def _update(learner, episodes, state, seq_no, per_update: bool):
     results = learner.update(episodes=copy.deepcopy(episodes), num_epochs=SMALL["num_epochs"],
                              minibatch_size=SMALL["minibatch_size"],
                              shuffle_batch_per_epoch=True)
+    if alternate:
+        del learner._joint_group
+        assert count[0] % 2 == 0, count  # an even number of minibatches: the last one fell back
     params = {f"{mid}/{k}": v.detach().clone() for mid, m in learner.module.items()
               for k, v in m.named_parameters()}
     return params, results, len(calls)
@@ -45,11 +56,12 @@ def _leaves(results) -> dict:
             if not any("throughput" in str(p) or "timer" in str(p) for p in path)}
 
 
-@pytest.mark.parametrize("variant, settings", [
-    ("cohet_team", {}),  # the joint loss, the dynamics models' own per-module loss
-    ("hetgppo", {"use_kl_loss": True, "kl_coeff": KL_COEFF}),  # the KL coefficient reads the KL
+@pytest.mark.parametrize("variant, settings, alternate", [
+    ("cohet_team", {}, False),  # the joint loss, the dynamics models' own per-module loss
+    ("hetgppo", {"use_kl_loss": True, "kl_coeff": KL_COEFF}, False),  # the KL is read back
+    ("hetgppo", {}, True),  # joint and RLlib's per-module loss in turns: the last one wins
 ])
-def test_per_update_metrics_reduce_to_rllibs(ray_session, variant, settings):
+def test_per_update_metrics_reduce_to_rllibs(ray_session, variant, settings, alternate):
     algo = build_ppo_config(
         "navigation", variant, **{"max_steps": 10, "scenario_kwargs": {"n_agents": 3}},
         num_envs_per_env_runner=30, **SMALL, **settings, seed=0,
@@ -58,9 +70,10 @@ def test_per_update_metrics_reduce_to_rllibs(ray_session, variant, settings):
     episodes = algo.env_runner.sample(num_timesteps=SMALL["train_batch_size_per_learner"])
     state, seq_no = copy.deepcopy(learner.get_state()), learner._weights_seq_no
     reference_params, reference, reference_calls = _update(
-        learner, episodes, state, seq_no, per_update=False)
-    params, ours, calls = _update(learner, episodes, state, seq_no, per_update=True)
-    assert calls < reference_calls / 3, (calls, reference_calls)  # the cheaper path ran
+        learner, episodes, state, seq_no, per_update=False, alternate=alternate)
+    params, ours, calls = _update(learner, episodes, state, seq_no, per_update=True,
+                                  alternate=alternate)
+    assert calls < reference_calls / (2 if alternate else 3), (calls, reference_calls)
     algo.stop()
     reference, ours = _leaves(reference), _leaves(ours)
     assert reference_params.keys() == params.keys()
