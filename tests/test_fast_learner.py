@@ -7,14 +7,13 @@ import numpy as np
 import pytest
 import torch
 from ray.rllib.policy.sample_batch import SampleBatch
+from small_learner import SMALL, sampled_learner
 
-from rllib_cohet.config import build_ppo_config
 from rllib_cohet.learners.aligned_minibatch_iterator import take_rows
 from rllib_cohet.learners.fast_torch_learner import surely_finite
 from rllib_cohet.nn import StackedMLP, make_mlp
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
 
-SMALL = {"train_batch_size_per_learner": 600, "minibatch_size": 200, "num_epochs": 3}
 
 
 def test_surely_finite_finds_every_kind_of_non_finite_entry():
@@ -42,12 +41,7 @@ def _parameters(learner) -> dict[str, torch.Tensor]:
 
 @pytest.mark.parametrize("variant", ["cohet_team", "ippo_mlp"])
 def test_fast_update_equals_rllibs_update(ray_session, variant):
-    algo = build_ppo_config(
-        "navigation", variant, **{"max_steps": 10, "scenario_kwargs": {"n_agents": 3}},
-        num_envs_per_env_runner=30, **SMALL, seed=0,
-    ).build_algo()
-    learner = algo.learner_group._learner
-    episodes = algo.env_runner.sample(num_timesteps=SMALL["train_batch_size_per_learner"])
+    algo, learner, episodes = sampled_learner(variant)
     state = copy.deepcopy(learner.get_state())
     before = _parameters(learner)
     reference = _update(learner, episodes, state, fast=False)

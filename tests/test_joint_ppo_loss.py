@@ -5,11 +5,10 @@ import copy
 import numpy as np
 import pytest
 import torch
+from small_learner import SMALL, sampled_learner
 
-from rllib_cohet.config import build_ppo_config
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
 
-SMALL = {"train_batch_size_per_learner": 600, "minibatch_size": 200, "num_epochs": 3}
 KL_COEFF = 0.2
 
 
@@ -46,12 +45,7 @@ def _update(learner, episodes, state, joint: bool):
     ("ippo", {"use_kl_loss": True, "kl_coeff": KL_COEFF}),  # the fair IPPO: no messages
 ])
 def test_joint_loss_update_is_rllibs_bit_for_bit(ray_session, variant, settings):
-    algo = build_ppo_config(
-        "navigation", variant, **{"max_steps": 10, "scenario_kwargs": {"n_agents": 3}},
-        num_envs_per_env_runner=30, **SMALL, **settings, seed=0,
-    ).build_algo()
-    learner = algo.learner_group._learner
-    episodes = algo.env_runner.sample(num_timesteps=SMALL["train_batch_size_per_learner"])
+    algo, learner, episodes = sampled_learner(variant, **settings)
     state = copy.deepcopy(learner.get_state())
     before = {f"{mid}/{k}": v.detach().clone() for mid, m in learner.module.items()
               for k, v in m.named_parameters()}

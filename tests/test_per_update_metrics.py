@@ -7,10 +7,8 @@ import pytest
 import torch
 import tree
 from ray.rllib.utils.metrics.metrics_logger import MetricsLogger
+from small_learner import SMALL, sampled_learner
 
-from rllib_cohet.config import build_ppo_config
-
-SMALL = {"train_batch_size_per_learner": 600, "minibatch_size": 200, "num_epochs": 3}
 KL_COEFF = 0.2
 
 
@@ -62,12 +60,7 @@ def _leaves(results) -> dict:
     ("hetgppo", {}, True),  # joint and RLlib's per-module loss in turns: the last one wins
 ])
 def test_per_update_metrics_reduce_to_rllibs(ray_session, variant, settings, alternate):
-    algo = build_ppo_config(
-        "navigation", variant, **{"max_steps": 10, "scenario_kwargs": {"n_agents": 3}},
-        num_envs_per_env_runner=30, **SMALL, **settings, seed=0,
-    ).build_algo()
-    learner = algo.learner_group._learner
-    episodes = algo.env_runner.sample(num_timesteps=SMALL["train_batch_size_per_learner"])
+    algo, learner, episodes = sampled_learner(variant, **settings)
     state, seq_no = copy.deepcopy(learner.get_state()), learner._weights_seq_no
     reference_params, reference, reference_calls = _update(
         learner, episodes, state, seq_no, per_update=False, alternate=alternate)
