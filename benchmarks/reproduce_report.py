@@ -311,6 +311,7 @@ def write_report(args: argparse.Namespace) -> Path:
           "best mean (the authors' beta is also run in Table 1 whatever the pick).", "",
           "| scenario | variant | mode | beta: mean agent return (trials) | pick |",
           "|---|---|---|---|---|"]
+    plots = []  # after the table: an image between its rows would end it
     for s in args.scenarios:
         for v in COHET:
             pick = chosen_beta(searched, s, v)
@@ -326,7 +327,9 @@ def write_report(args: argparse.Namespace) -> Path:
                 L.append(f"| {s} | {v} | {mode} | {cells} | {mark} |")
         path = _search_plot(docs / f"beta_search_{s}.png", searched, s)
         if path:
-            L.append(f"\n![beta search {s}]({rel}/{path.name})\n")
+            plots.append(f"![beta search {s}]({rel}/{path.name})")
+    for plot in plots:
+        L += ["", plot]
 
     L += ["", "## What a full-budget run needs", "", FULL_ITERATION, "",
           "```bash",

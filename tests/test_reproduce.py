@@ -230,3 +230,24 @@ def test_training_seconds_come_from_tune_over_resumes(reproduce):
               {"time_total_s": np.array([10.0, 21.5, NAN])})
     assert reproduce.training_seconds(run, 3.0) == 21.5  # the last iteration that has one
     assert reproduce.training_seconds(Run(Path("t"), "e", "s", "ippo", 0, 2, {}), 3.0) == 3.0
+
+
+def test_report_keeps_the_beta_search_in_one_table_and_the_plots_after_it(reproduce, tmp_path):
+    from reproduce_records import append_records
+
+    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "joint_passage",
+                 "--table3-steps", "0")
+    rows = [_search_row(reproduce, s, "cohet_team", "percent", beta, seed, ret)
+            for s in ("sampling", "joint_passage") for beta, ret in ((5.0, 1.0), (20.0, 2.0))
+            for seed in (100, 101)]
+    append_records(args.docs / "beta_search.csv", rows)
+    lines = reproduce_report_text(reproduce, args).splitlines()
+    start = lines.index("| scenario | variant | mode | beta: mean agent return (trials) | pick |")
+    end = lines.index("", start)  # a Markdown table ends at its first non-row line
+    table = lines[start:end]
+    assert [line.split(" | ")[0] for line in table[2:]] == ["| sampling", "| joint_passage"]
+    assert table[2] == "| sampling | cohet_team | percent | 5: 1 (2); 20: 2 (2) | beta 20 percent |"
+    plots = [line for line in lines[end:] if line.startswith("![beta search")]
+    assert [p.split("(")[0] for p in plots] == ["![beta search sampling]",
+                                                 "![beta search joint_passage]"]
+    assert plots[1].endswith("/beta_search_joint_passage.png)")
