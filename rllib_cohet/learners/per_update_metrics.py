@@ -59,16 +59,19 @@ class PerUpdateMetricsMixin:
         if not self._per_update_metrics:
             self.metrics.log_value(key, value, reduce="mean", window=1)
             return
-        if not hasattr(self, "_module_steps"):
-            self._reset_per_update_metrics()
         self._last_values[key] = value
 
     def forget_last_values(self, module_ids) -> None:
         """Drops what :meth:`log_last_value` kept for ``module_ids`` (their metrics are
         being logged by RLlib's own code for this minibatch, and the last value must win)."""
-        if getattr(self, "_last_values", None):
+        if self._last_values:
             self._last_values = {
                 k: v for k, v in self._last_values.items() if k[0] not in module_ids}
+
+    @override(Learner)
+    def build(self) -> None:
+        super().build()
+        self._reset_per_update_metrics()
 
     @override(Learner)
     def before_gradient_based_update(self, *, timesteps: dict[str, Any]) -> None:
@@ -79,8 +82,6 @@ class PerUpdateMetricsMixin:
     def _log_steps_trained_metrics(self, batch) -> None:
         if not self._per_update_metrics:
             return super()._log_steps_trained_metrics(batch)
-        if not hasattr(self, "_module_steps"):
-            self._reset_per_update_metrics()
         for mid, module_batch in batch.policy_batches.items():
             self._module_steps.setdefault(mid, []).append(len(module_batch))
         self._env_steps.append(batch.env_steps())
@@ -89,15 +90,11 @@ class PerUpdateMetricsMixin:
     def _compute_off_policyness(self, batch) -> None:
         if not self._per_update_metrics:
             return super()._compute_off_policyness(batch)
-        if not hasattr(self, "_module_steps"):
-            self._reset_per_update_metrics()
         self._last_minibatch = batch  # window=1: only the last minibatch's is kept
         return None
 
     def _log_per_update_metrics(self) -> None:
         """Logs what the minibatches recorded (see the module docstring); then forgets it."""
-        if not hasattr(self, "_module_steps"):
-            return
         log = self.metrics.log_value
         if self._last_minibatch is not None:
             super()._compute_off_policyness(self._last_minibatch)
