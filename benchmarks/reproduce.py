@@ -39,6 +39,11 @@ end of every sweep) writes docs/results.md and the figures from the CSVs alone.
 Stopping: SIGTERM or Ctrl-C stops the runs and exits (they resume from their checkpoints);
 ``touch <results>/STOP`` lets the running runs finish and starts no new ones (the next
 sweep removes the file).
+
+Running a finished job again from scratch: ``--forget KEY ... --why "..."`` removes its rows,
+curve and Tune folder (a search: its trials), logs the keys and the reason (the report lists
+them) and exits; the next sweep runs it, and so does one already running once one of its
+jobs ends.
 """
 
 from __future__ import annotations
@@ -67,6 +72,7 @@ from reproduce_records import (  # noqa: E402
     env_steps,
     final_metrics,
     read_records,
+    remove_rows,
     write_curve,
 )
 
@@ -219,6 +225,43 @@ def done_keys(args: argparse.Namespace) -> set[str]:
     searched = read_records(args.docs / SEARCH_CSV, SearchRecord)
     keys |= {search_key(*cell) for cell in searched_cells(searched)}
     return keys
+
+
+def forget(args: argparse.Namespace, keys: list[str], why: str) -> None:
+    """Makes the done jobs ``keys`` pending again, to run from scratch: removes their rows
+    (table1.csv, table3.csv; a search's trials from beta_search.csv), their curves and their
+    Tune folders, and logs the keys and ``why`` in sweep_log.jsonl (the report lists them).
+
+    Exits naming the keys, having changed nothing, if one is not in the plan or has no row
+    (not done: a sweep may be running it). A running sweep reads the CSVs again whenever a
+    job ends and runs the forgotten jobs then, unless it finished them itself (the next
+    sweep does).
+    """
+    jobs = {j.key: j for j in plan(args)}
+    unknown = [k for k in keys if k not in jobs]
+    if unknown:
+        sys.exit(f"--forget: {', '.join(unknown)}: not a job of this plan (keys look like "
+                 f"{next(iter(jobs), '?')}; give the sweep's --scenarios, --seeds, --steps)")
+    done = done_keys(args)
+    pending = [k for k in keys if k not in done]
+    if pending:
+        sys.exit(f"--forget: {', '.join(pending)}: no row yet (not done, or a sweep is running "
+                 f"it); nothing forgotten")
+    for key in keys:
+        job = jobs[key]
+        if job.kind == "search":
+            cell = (job.scenario, job.variant, job.beta_mode)
+            rows = remove_rows(args.docs / SEARCH_CSV, lambda r, c=cell: (
+                r["scenario"], r["variant"], r["beta_mode"]) == c)
+        else:
+            rows = remove_rows(args.docs / TABLES[job.kind], lambda r, k=key: r["key"] == k)
+            (args.docs / "curves" / f"{key}.csv").unlink(missing_ok=True)
+        shutil.rmtree(job.storage(args.results), ignore_errors=True)
+        print(f"  forgot {key}: {rows} row(s), its curve and its Tune folder", flush=True)
+    now = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="minutes")
+    with (args.docs / SWEEP_LOG).open("a") as f:
+        f.write(json.dumps({"date": now, "commit": _git_commit(), "forgot": keys,
+                            "why": why}) + "\n")
 
 
 def command(job: Job, args: argparse.Namespace, state: str) -> list[str]:
@@ -442,6 +485,12 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--results-md", type=Path, default=ROOT / "docs" / "results.md")
     p.add_argument("--poll-s", type=float, default=5.0, help=argparse.SUPPRESS)
     p.add_argument("--report-only", action="store_true", help="only write docs/results.md")
+    p.add_argument("--forget", nargs="+", metavar="KEY", default=[],
+                   help="make these done jobs pending again (rows, curves and Tune folders "
+                        "removed; the next sweep, or the running one, runs them from scratch), "
+                        "then exit; needs --why")
+    p.add_argument("--why", help="the reason for --forget, kept in sweep_log.jsonl and the "
+                                 "report")
     p.add_argument("--dry-run", action="store_true",
                    help="one iteration of each kind of job, in temp folders")
     p.add_argument("--build-only", action="store_true",
@@ -451,6 +500,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     if seeds != list(range(seeds[0], seeds[0] + len(seeds))):
         p.error(f"--search-seeds must be consecutive (the search runs seed .. seed+N-1), "
                 f"got {seeds}")
+    if args.forget and not args.why:
+        p.error("--forget needs --why \"...\" (the reason goes into the report)")
     if args.batch % args.envs:
         p.error(f"--batch {args.batch} is not a multiple of --envs {args.envs}")
     args.results = args.results.resolve()
@@ -465,6 +516,9 @@ def main() -> None:
         shutil.rmtree(args.results, ignore_errors=True)
         args.steps = args.search_steps = args.table3_steps = args.batch
         args.seeds, args.table3_seeds, args.table3_agents = 1, 1, [2]
+    if args.forget:
+        forget(args, args.forget, args.why)
+        return
     if args.build_only:
         jobs = plan(args)
         failed = build_all(jobs)

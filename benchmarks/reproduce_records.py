@@ -16,6 +16,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -137,6 +138,23 @@ def append_records(path: Path, records: list) -> None:
         if new:
             writer.writeheader()
         writer.writerows(dataclasses.asdict(r) for r in records)
+
+
+def remove_rows(path: Path, drop) -> int:
+    """Removes the rows of the CSV ``path`` for which ``drop(row)`` is true (``row``: a dict of
+    strings); returns how many. The other lines are kept as written; the file is replaced in
+    one ``os.replace``, so a reader sees the old file or the new one."""
+    if not path.is_file():
+        return 0
+    header, *lines = path.read_text().splitlines(keepends=True)
+    names = next(csv.reader([header]))
+    kept = [line for line in lines if not drop(dict(zip(names, next(csv.reader([line])))))]
+    if len(kept) == len(lines):
+        return 0
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(header + "".join(kept))
+    os.replace(tmp, path)
+    return len(lines) - len(kept)
 
 
 def write_curve(run: Run, path: Path) -> None:

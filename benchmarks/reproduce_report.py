@@ -194,7 +194,9 @@ def write_report(args: argparse.Namespace) -> Path:
     keys = done_keys(args)
     missing = [j for j in jobs if j.key not in keys]
     log = docs / SWEEP_LOG
-    sweeps = [json.loads(line) for line in log.read_text().splitlines()] if log.is_file() else []
+    logged = [json.loads(line) for line in log.read_text().splitlines()] if log.is_file() else []
+    sweeps = [e for e in logged if "command" in e]
+    forgets = [e for e in logged if "forgot" in e]
     rel = docs.relative_to(args.results_md.parent) if docs.is_relative_to(
         args.results_md.parent) else docs
     iters = math.ceil(args.steps / args.batch)
@@ -233,7 +235,9 @@ def write_report(args: argparse.Namespace) -> Path:
            + (f" and {len(missing) - 12} more" if len(missing) > 12 else "") if missing
            else "") + ".",
         "- Sweeps: " + ("; ".join(f"{s['date']} at {s['commit']}: `{s['command']}`"
-                                  for s in sweeps[-6:]) or "none logged") + ".", "",
+                                  for s in sweeps[-6:]) or "none logged") + ".",
+        *(f"- Run again from scratch (`--forget`, {f['date']} at {f['commit']}): "
+          f"{', '.join(f['forgot'])}. Why: {f['why']}" for f in forgets), "",
     ]
 
     groups = _groups(t1)

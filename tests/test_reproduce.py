@@ -251,3 +251,54 @@ def test_report_keeps_the_beta_search_in_one_table_and_the_plots_after_it(reprod
     assert [p.split("(")[0] for p in plots] == ["![beta search sampling]",
                                                  "![beta search joint_passage]"]
     assert plots[1].endswith("/beta_search_joint_passage.png)")
+
+
+def test_forget_makes_done_jobs_pending_again_and_the_report_says_why(reproduce, tmp_path):
+    from reproduce_records import RunRecord, append_records, read_records
+
+    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--table3-steps", "0")
+    runs = [RunRecord(f"sampling_{v}_s0", "table1", "sampling", v, 3, "", "", "", 0, 34,
+                      204000, r, 3 * r, NAN, NAN, NAN, 60.0, "abc")
+            for v, r in (("ippo", 1.0 / 3), ("hetgppo", 2.0))]
+    append_records(args.docs / "table1.csv", runs)
+    append_records(args.docs / "beta_search.csv", [
+        _search_row(reproduce, "sampling", v, "percent", 20.0, 100, 1.0)
+        for v in ("cohet_team", "cohet_self", "cohet_team")])
+    (args.docs / "curves").mkdir()
+    for v in ("ippo", "hetgppo"):
+        (args.docs / "curves" / f"sampling_{v}_s0.csv").write_text(
+            "iteration,env_steps,team_return,agent_return,r_int_raw,r_int_added,dynamics_loss\n"
+            "1,6000,1,1,,,\n")
+        (args.results / "table1" / f"sampling_{v}_s0" / "exp").mkdir(parents=True)
+    (args.results / "search" / "sampling_cohet_team_percent").mkdir(parents=True)
+    kept_line = (args.docs / "table1.csv").read_text().splitlines()[2]
+    before = {p: p.read_bytes() for p in args.docs.rglob("*.csv")}
+    for keys, message in ((["sampling_ippo_s0", "navigation_ippo_s0"],
+                           "navigation_ippo_s0: not a job of this plan"),
+                          (["sampling_ippo_s0", "sampling_ippo_s1"],
+                           "sampling_ippo_s1: no row yet")):
+        with pytest.raises(SystemExit, match=message):
+            reproduce.forget(args, keys, "test")
+        assert {p: p.read_bytes() for p in args.docs.rglob("*.csv")} == before  # unchanged
+    with pytest.raises(SystemExit):  # --forget needs a reason
+        reproduce.parse_args(["--forget", "sampling_ippo_s0"])
+
+    reproduce.forget(args, ["sampling_ippo_s0", "sampling_cohet_team_percent"],
+                     "resumed before the fix")
+    assert [r.key for r in read_records(args.docs / "table1.csv", RunRecord)] == [
+        "sampling_hetgppo_s0"]
+    assert (args.docs / "table1.csv").read_text().splitlines()[1] == kept_line  # as written
+    search = (args.docs / "beta_search.csv").read_text().splitlines()
+    assert len(search) == 2 and ",cohet_self," in search[1]  # both cohet_team trials went
+    assert not (args.docs / "curves" / "sampling_ippo_s0.csv").exists()
+    assert (args.docs / "curves" / "sampling_hetgppo_s0.csv").exists()
+    assert not (args.results / "table1" / "sampling_ippo_s0").exists()
+    assert not (args.results / "search" / "sampling_cohet_team_percent").exists()
+    assert (args.results / "table1" / "sampling_hetgppo_s0").exists()
+    done = reproduce.done_keys(args)
+    assert "sampling_hetgppo_s0" in done and "sampling_cohet_self_percent" in done
+    assert not {"sampling_ippo_s0", "sampling_cohet_team_percent"} & done
+    text = reproduce_report_text(reproduce, args)
+    assert ("): sampling_ippo_s0, sampling_cohet_team_percent. Why: resumed before the fix"
+            in text)
+    assert "- Sweeps: none logged." in text  # a --forget is not a sweep
