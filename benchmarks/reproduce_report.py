@@ -306,9 +306,9 @@ def write_report(args: argparse.Namespace) -> Path:
               "| agents | agent return | raw r_int | paper |", "|---|---|---|---|"]
     for n in args.table3_agents if iters3 else ():
         rs = [r for r in t3 if r.n_agents == n]
-        if rs:
-            L.append(f"| {n} | {_cell([r.agent_return for r in rs])} | "
-                     f"{_cell([r.r_int_raw for r in rs])} | {PAPER_TABLE3.get(n, '')} |")
+        cells = (f"{_cell([r.agent_return for r in rs])} | {_cell([r.r_int_raw for r in rs])}"
+                 if rs else "not run yet | ")
+        L.append(f"| {n} | {cells} | {PAPER_TABLE3.get(n, '')} |")
 
     L += ["", "## Beta search", "",
           "Mean final agent return over the search seeds per (beta, mode); the pick is the "

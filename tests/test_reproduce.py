@@ -302,3 +302,19 @@ def test_forget_makes_done_jobs_pending_again_and_the_report_says_why(reproduce,
     assert ("): sampling_ippo_s0, sampling_cohet_team_percent. Why: resumed before the fix"
             in text)
     assert "- Sweeps: none logged." in text  # a --forget is not a sweep
+
+
+def test_report_table3_lists_every_agent_count_with_the_papers_number(reproduce, tmp_path):
+    from reproduce_records import RunRecord, append_records
+
+    args = _args(reproduce, tmp_path, "--scenarios", "navigation", "--search-steps", "0",
+                 "--table3-agents", "2", "16")
+    append_records(args.docs / "table3.csv", [
+        RunRecord(f"navigation_cohet_team_n2_s{s}", "table3", "navigation", "cohet_team", 2,
+                  "20", "percent", "authors", s, 34, 204000, r, 2 * r, -0.01, -0.001, NAN,
+                  60.0, "abc") for s, r in ((0, 1.0), (1, 2.0))])
+    lines = reproduce_report_text(reproduce, args).splitlines()
+    # n=2: mean 1.5, s 0.7071, t_{.975,1} 12.706 -> 1.5 +- 6.35
+    assert ("| 2 | 1.5 ± 0.71 [-4.85, 7.85] (n=2) | -0.01 ± 0 [-0.01, -0.01] (n=2) | 1.6803 |"
+            in lines)
+    assert "| 16 | not run yet |  | 2.967 |" in lines
