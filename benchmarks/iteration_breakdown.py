@@ -27,6 +27,7 @@ same load; on 2 cores each gets one), and prints both, with the ratios (this / o
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import statistics
@@ -80,10 +81,19 @@ def measure(variant: str, iterations: int, setting: dict[str, Any]) -> dict[str,
     from rllib_cohet.config import build_ppo_config
 
     n = setting["n_agents"]
-    config = build_ppo_config(
-        "navigation", variant, **{"scenario_kwargs": {"n_agents": n}},
-        num_envs_per_env_runner=setting["num_envs"], **setting["training"], seed=0,
-    )
+    if "training" in inspect.signature(build_ppo_config).parameters:
+        # a checkout from before the settings redesign (--compare-with, e.g. 8f2d7be, the
+        # code the training-speed issue measured): settings passed as dicts
+        config = build_ppo_config(
+            "navigation", variant, env_config={"scenario_kwargs": {"n_agents": n}},
+            num_envs_per_env_runner=setting["num_envs"], training=dict(setting["training"]),
+            seed=0,
+        )
+    else:
+        config = build_ppo_config(
+            "navigation", variant, **{"scenario_kwargs": {"n_agents": n}},
+            num_envs_per_env_runner=setting["num_envs"], **setting["training"], seed=0,
+        )
     algo = config.build_algo()
     algo.train()  # warm-up
     seconds: dict[str, float] = dict.fromkeys(PARTS, 0.0)
