@@ -288,13 +288,18 @@ def command(job: Job, args: argparse.Namespace, state: str) -> list[str]:
             *ray_flags, *sets]
 
 
-def _git_commit() -> str:
-    """HEAD's short hash, ``-dirty`` when a tracked file outside ``docs/`` (where the
-    campaign's own records are written) differs from it."""
+#: What a run executes or reads (the package, the configs, the scripts and the install); a
+#: change elsewhere (README, docs/, where the campaign writes its records) does not alter it.
+RUN_INPUTS = ("rllib_cohet", "configs", "benchmarks", "tune_experiments", "pyproject.toml")
+
+
+def _git_commit(root: Path = ROOT) -> str:
+    """HEAD's short hash, ``-dirty`` when a tracked file of :data:`RUN_INPUTS` differs from
+    it (the run's code is then not that commit's)."""
     def git(*a: str) -> str:
-        return subprocess.run(["git", *a], cwd=ROOT, capture_output=True, text=True).stdout
+        return subprocess.run(["git", *a], cwd=root, capture_output=True, text=True).stdout
     commit = git("rev-parse", "--short", "HEAD").strip() or "unknown"
-    changed = git("status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)docs")
+    changed = git("status", "--porcelain", "--untracked-files=no", "--", *RUN_INPUTS)
     return commit + ("-dirty" if changed else "")
 
 

@@ -230,6 +230,8 @@ def write_report(args: argparse.Namespace) -> Path:
         "updated 10x as often, on 10x smaller batches.",
         "- A *final* value is the mean of a run's last 3 iterations (here 90 episodes per "
         "seed). Returns are extrinsic; *agent* return = team return / agents.",
+        "- Each row's `commit` is the code its (last) subprocess started from; `-dirty`: with "
+        "uncommitted changes to what a run executes (the package, configs, scripts).",
         f"- Campaign: {len(jobs) - len(missing)} of {len(jobs)} jobs done"
         + (f"; missing: {', '.join(j.key for j in missing[:12])}"
            + (f" and {len(missing) - 12} more" if len(missing) > 12 else "") if missing

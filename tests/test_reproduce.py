@@ -318,3 +318,28 @@ def test_report_table3_lists_every_agent_count_with_the_papers_number(reproduce,
     assert ("| 2 | 1.5 ± 0.71 [-4.85, 7.85] (n=2) | -0.01 ± 0 [-0.01, -0.01] (n=2) | 1.6803 |"
             in lines)
     assert "| 16 | not run yet |  | 2.967 |" in lines
+
+
+def test_the_commit_is_dirty_only_when_what_a_run_executes_changed(reproduce, tmp_path):
+    import subprocess
+
+    def git(*a):
+        subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *a], cwd=tmp_path,
+                       check=True, capture_output=True)
+
+    for name in ("rllib_cohet/x.py", "configs/a.yaml", "README.md", "docs/reproduce/t.csv"):
+        (tmp_path / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / name).write_text("1\n")
+    git("init", "-q")
+    git("add", "-A")
+    git("commit", "-q", "-m", "c")
+    clean = reproduce._git_commit(tmp_path)
+    assert len(clean) >= 7 and not clean.endswith("-dirty")
+    (tmp_path / "README.md").write_text("2\n")
+    (tmp_path / "docs/reproduce/t.csv").write_text("2\n")
+    (tmp_path / "rllib_cohet/new.py").write_text("untracked\n")
+    assert reproduce._git_commit(tmp_path) == clean  # docs, README, untracked files
+    for name in ("configs/a.yaml", "rllib_cohet/x.py"):
+        (tmp_path / name).write_text("2\n")
+        assert reproduce._git_commit(tmp_path) == clean + "-dirty"
+        git("checkout", "--", name)
