@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from reproduce_records import RunRecord, SearchRecord, read_curve, read_records
 
-from rllib_cohet.confidence import mean_interval, welch_difference
+from rllib_cohet.confidence import mean_interval, welch_detectable, welch_difference
 
 PAPER_BUDGET = 1000 * 60000
 #: The paper's Table 1 (mean episodic reward after 2e5 environment steps).
@@ -258,8 +258,12 @@ def write_report(args: argparse.Namespace) -> Path:
           "Verdict per claim: *reproduced* (our interval excludes 0 on the side of the "
           "paper's Table 1), *contradicted* (it excludes 0 on the other side), *not "
           "decidable at this budget* (it contains 0). The paper's claim is that both CoHet "
-          "variants beat HetGPPO in all six scenarios.", "",
-          "| scenario | difference | paper | ours [95% CI] | verdict |", "|---|---|---|---|---|"]
+          "variants beat HetGPPO in all six scenarios. *Detectable* is the smallest true "
+          "difference these seeds would find with 80% power (Welch's test at 95%, the "
+          "variances observed: (t_{0.975,ν} + t_{0.8,ν}) se): what a verdict of *not "
+          "decidable* could have missed.", "",
+          "| scenario | difference | paper | ours [95% CI] | detectable | verdict |",
+          "|---|---|---|---|---|---|"]
     for s in args.scenarios:
         by = {label: [r.agent_return for r in rs] for (scen, label), rs in groups.items()
               if scen == s}
@@ -270,7 +274,9 @@ def write_report(args: argparse.Namespace) -> Path:
             base_a = a.split(" (")[0]
             sign = PAPER_TABLE1[s][base_a] - PAPER_TABLE1[s][b]
             text, v = verdict(by[a], by[b], sign)
-            L.append(f"| {s} | {a} - {b} | {sign:+.3g} | {text} | {v} |")
+            delta = welch_detectable(by[a], by[b])
+            L.append(f"| {s} | {a} - {b} | {sign:+.3g} | {text} | "
+                     f"{'n/a' if delta != delta else f'{delta:.3g}'} | {v} |")
     L += ["", "## Table 2: mean intrinsic reward per agent-step (final)", "",
           "*added* is the term that entered the reward (with `beta_mode: percent`, r_int "
           "scaled to at most beta % of the agent's largest |r_ext| in the episode; the "

@@ -13,6 +13,14 @@ Welch's interval, which does not assume equal variances:
     ν = se⁴ / ((s_a² / n_a)² / (n_a - 1) + (s_b² / n_b)² / (n_b - 1))   (Welch-Satterthwaite),
     d ± t_{0.975, ν} · se.
 
+The smallest true difference those seeds would detect (Welch's two-sided test at level
+1 - alpha, with probability ``power``), given the variances observed, is the usual
+approximation
+
+    delta = (t_{1 - alpha/2, ν} + t_{power, ν}) · se,
+
+which says how large an effect a "contains 0" verdict could have missed.
+
 An interval needs at least two values (one value: a NaN interval). When both samples have
 zero spread, se = 0 and the interval is the point d (ν is then undefined and reported as
 NaN). ``scipy`` (a Ray dependency) gives the t quantiles.
@@ -92,6 +100,29 @@ def welch_difference(a: Sequence[float], b: Sequence[float], level: float = 0.95
         return Interval(diff, diff, diff, n)
     half = _t(level, welch_dof(xa, xb)) * se
     return Interval(diff, diff - half, diff + half, n)
+
+
+def welch_detectable(a: Sequence[float], b: Sequence[float], level: float = 0.95,
+                     power: float = 0.8) -> float:
+    """delta = (t_{(1 + level)/2, ν} + t_{power, ν}) · se: the smallest true mean(a) - mean(b)
+    that Welch's test at ``level`` detects with probability ``power`` (module docstring).
+
+    NaN when a side has fewer than two finite values; 0 when neither side has any spread.
+
+    Raises:
+        ValueError: ``level`` or ``power`` is not in (0, 1).
+    """
+    _check_level(level)
+    if not 0 < power < 1:
+        raise ValueError(f"power must be in (0, 1), got {power}")
+    xa, xb = _finite(a), _finite(b)
+    if len(xa) < 2 or len(xb) < 2:
+        return math.nan
+    se = math.sqrt(sum(_variances_of_means(xa, xb)))
+    if se == 0:
+        return 0.0
+    dof = welch_dof(xa, xb)
+    return (_t(level, dof) + _t(2 * power - 1, dof)) * se
 
 
 def welch_dof(a: Sequence[float], b: Sequence[float]) -> float:

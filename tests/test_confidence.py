@@ -1,13 +1,20 @@
 """Confidence intervals of rllib_cohet.confidence, against numbers worked out by hand.
 
-t quantiles from a printed table: t_{0.975, 3} = 3.182446, t_{0.975, 2} = 4.302653.
+t quantiles from a printed table: t_{0.975, 3} = 3.182446, t_{0.975, 2} = 4.302653,
+t_{0.8, 2} = 1.060660.
 """
 
 import math
 
 import pytest
 
-from rllib_cohet.confidence import Interval, mean_interval, welch_difference, welch_dof
+from rllib_cohet.confidence import (
+    Interval,
+    mean_interval,
+    welch_detectable,
+    welch_difference,
+    welch_dof,
+)
 
 
 def test_mean_interval_four_values():
@@ -73,3 +80,17 @@ def test_welch_edge_cases():
 def test_interval_text():
     assert str(Interval(0.5, 0.25, 0.75, 4)) == "0.5 [0.25, 0.75]"
     assert str(Interval(0.5, math.nan, math.nan, 1)) == "0.5 [n/a]"
+
+
+def test_welch_detectable_difference():
+    # a = [0, 2], b = [10, 12]: s_a^2 / 2 = s_b^2 / 2 = 1, se = sqrt(2) = 1.414214,
+    # nu = 2^2 / (1 + 1) = 2; delta = (4.302653 + 1.060660) * 1.414214 = 7.584870
+    assert welch_detectable([0.0, 2.0], [10.0, 12.0]) == pytest.approx(7.584870, abs=1e-5)
+    # the interval's half width is t_{0.975, 2} se = 6.084; delta adds t_{0.8, 2} se
+    half = welch_difference([0.0, 2.0], [10.0, 12.0]).high + 10.0
+    assert welch_detectable([0.0, 2.0], [10.0, 12.0]) == pytest.approx(
+        half + 1.060660 * math.sqrt(2), abs=1e-5)
+    assert welch_detectable([1.0, 1.0], [3.0, 3.0, math.nan]) == 0.0  # no spread
+    assert math.isnan(welch_detectable([1.0], [2.0, 3.0]))  # one seed on a side
+    with pytest.raises(ValueError, match=r"power must be in \(0, 1\), got 80"):
+        welch_detectable([0.0, 2.0], [1.0, 3.0], power=80)

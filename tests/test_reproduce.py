@@ -198,7 +198,9 @@ def test_report_intervals_and_verdicts(reproduce, tmp_path):
     # team - hetgppo = 9: s^2/n = (2/3)/4 + 2/2 = 1.1667, se = 1.0801,
     # nu = 1.1667^2 / (0.1667^2 / 3 + 1^2 / 1) = 1.349; t_{.975,1.349} ~ 7.1: 9 +- 7.6
     team = next(line for line in text.splitlines() if "cohet_team - hetgppo" in line)
-    assert team == "| sampling | cohet_team - hetgppo | +17.1 | 9 [1.37, 16.6] | reproduced |"
+    # detectable: (t_{.975,1.349} + t_{.8,1.349}) se = (7.060 + 1.199) 1.0801 = 8.92
+    assert team == ("| sampling | cohet_team - hetgppo | +17.1 | 9 [1.37, 16.6] | 8.92 | "
+                    "reproduced |")
     # paper 34.86 - 17.81 = +17.05
     self_line = next(line for line in text.splitlines() if "cohet_self - hetgppo" in line)
     assert "| 0 [" in self_line and self_line.endswith("not decidable at this budget |")
