@@ -232,6 +232,7 @@ def forget(args: argparse.Namespace, keys: list[str], why: str) -> None:
     (table1.csv, table3.csv; a search's trials from beta_search.csv), their curves and their
     Tune folders, and logs the keys and ``why`` in sweep_log.jsonl (the report lists them).
 
+    A search's searched-beta Table 1 runs stay: forget them too if its new pick may differ.
     Exits naming the keys, having changed nothing, if one is not in the plan or has no row
     (not done: a sweep may be running it). A running sweep reads the CSVs again whenever a
     job ends and runs the forgotten jobs then, unless it finished them itself (the next
