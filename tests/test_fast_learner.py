@@ -12,6 +12,7 @@ from small_learner import SMALL, sampled_learner
 from rllib_cohet.learners.aligned_minibatch_iterator import take_rows
 from rllib_cohet.learners.fast_torch_learner import surely_finite
 from rllib_cohet.nn import StackedMLP, make_mlp
+from rllib_cohet.nn.stacked_parameters import StackedParameters
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
 
 
@@ -57,6 +58,28 @@ def test_fast_update_equals_rllibs_update(ray_session, variant):
         assert any(k.startswith(DYNAMICS_MODULE_ID) for k in moved)
     for k in before:
         torch.testing.assert_close(fast[k], reference[k], rtol=0, atol=1e-5, msg=k)
+
+
+@pytest.mark.parametrize("variant", ["cohet_team", "ippo"])
+def test_shared_stacks_give_bitwise_the_update_of_torch_stack(ray_session, monkeypatch, variant):
+    """The whole update (all agents, the dynamics models) with the agents' parameters as
+    rows of one leaf per layer equals, bit for bit, the update stacking them every call."""
+    algo, learner, episodes = sampled_learner(variant)
+    state = copy.deepcopy(learner.get_state())
+    before = _parameters(learner)
+    shared = _update(learner, episodes, state, fast=True)
+    owners: dict[int, set[str]] = {}  # storage -> modules with a parameter in it
+    for mid, m in learner.module.items():
+        for p in m.parameters():
+            owners.setdefault(p.untyped_storage().data_ptr(), set()).add(mid)
+    assert max(map(len, owners.values())) == 3  # the shared path ran: 3 agents, one storage
+    monkeypatch.setattr(StackedParameters, "enabled", False)
+    reference = _update(learner, episodes, state, fast=True)
+    algo.stop()
+    assert reference.keys() == shared.keys() == before.keys()
+    assert all(not torch.equal(before[k], reference[k]) for k in before)
+    unequal = [k for k in before if not torch.equal(shared[k], reference[k])]
+    assert not unequal, unequal
 
 
 def test_stacked_mlp_equals_the_einsum_it_replaced_and_sees_new_weights():

@@ -3,10 +3,12 @@
 In RLlib every agent is its own RLModule and owns its own parameters: RLlib builds one optimizer
 per module from ``module.parameters()``. So no module may own parameters stacked across agents.
 Instead each agent owns a plain :func:`make_mlp`, and a joint forward builds a
-:class:`StackedMLP` from the agents' MLPs at call time. The stacking is ``torch.stack`` of the
-agents' live ``nn.Linear`` weights, so it is differentiable: gradients of anything computed with
-the stack flow back into each agent's own parameters. (``torch.func.stack_module_state`` instead
-returns new, detached leaves, which is what vmap-style ensembles want but not what we need.)
+:class:`StackedMLP` from the agents' MLPs at call time. Its weights are those of
+:class:`~rllib_cohet.nn.stacked_parameters.StackedParameters`: the agents' own parameters,
+shared as the rows of one leaf per layer, so gradients of anything computed with the stack
+reach each agent's own parameters (and cost one gradient per layer, not one per agent).
+(``torch.func.stack_module_state`` instead returns new, detached leaves, which is what
+vmap-style ensembles want but not what we need.)
 """
 
 from __future__ import annotations
@@ -17,6 +19,8 @@ from typing import Any
 
 import torch
 from torch import nn
+
+from rllib_cohet.nn.stacked_parameters import StackedParameters
 
 ACTIVATIONS: dict[str, type[nn.Module]] = {
     "tanh": nn.Tanh,
@@ -86,16 +90,19 @@ def _structure(mlp: nn.Sequential, k: int) -> tuple[list[nn.Linear], nn.Module |
     return linears, (acts[0] if acts else None), layout.endswith("a")
 
 
+#: Per layer, the (weights, biases) of every agent, stacked.
+_Stacks = list[tuple[StackedParameters, StackedParameters]]
+
 #: from_mlps' structure check, done once per tuple of MLPs: ``id``s of the MLPs -> (weak
-#: references to them, their Linear layers, activation, activate_last). A joint forward stacks
-#: the same agents' MLPs every call; their layers are fixed once built (changing an MLP's
-#: layers after it was first stacked is not supported; its parameters change freely, and the
-#: stack is rebuilt from them on every call).
-_STRUCTURE_CACHE: dict[tuple[int, ...], tuple[tuple[weakref.ref, ...], list, Any, bool]] = {}
+#: references to them, activation, activate_last, their stacked parameters). A joint forward
+#: stacks the same agents' MLPs every call; their layers are fixed once built (changing an
+#: MLP's layers after it was first stacked is not supported; its parameters change freely:
+#: the stacks share their storage, or stack them again when it was replaced).
+_STRUCTURE_CACHE: dict[tuple[int, ...], tuple[tuple[weakref.ref, ...], Any, bool, _Stacks]] = {}
 
 
-def _checked_structure(mlps: Sequence[nn.Sequential]) -> tuple[list[list[nn.Linear]], Any, bool]:
-    """(Linear layers per MLP, activation, activate_last) of MLPs that may be stacked.
+def _checked_structure(mlps: Sequence[nn.Sequential]) -> tuple[Any, bool, _Stacks]:
+    """(activation, activate_last, stacked parameters per layer) of MLPs that may be stacked.
 
     Raises ValueError when they may not (see :meth:`StackedMLP.from_mlps`).
     """
@@ -131,11 +138,13 @@ def _checked_structure(mlps: Sequence[nn.Sequential]) -> tuple[list[list[nn.Line
                 f"MLPs differ in {', '.join(differs)}: agent 0 has {describe(0)}; "
                 f"agent {k} has {describe(k)}"
             )
-    linears = [lins for lins, _, _ in parts]
+    stacks = [(StackedParameters([lins[d] for lins, _, _ in parts], "weight"),
+               StackedParameters([lins[d] for lins, _, _ in parts], "bias"))
+              for d in range(len(lin0))]
     if len(_STRUCTURE_CACHE) > 4096:  # MLPs built and dropped over and over (tests)
         _STRUCTURE_CACHE.clear()
-    _STRUCTURE_CACHE[key] = (tuple(weakref.ref(m) for m in mlps), linears, act0, last0)
-    return linears, act0, last0
+    _STRUCTURE_CACHE[key] = (tuple(weakref.ref(m) for m in mlps), act0, last0, stacks)
+    return act0, last0, stacks
 
 
 class StackedMLP:
@@ -193,11 +202,10 @@ class StackedMLP:
         """
         if len(mlps) == 0:
             raise ValueError("from_mlps needs at least one MLP")
-        linears, act0, last0 = _checked_structure(mlps)
+        act0, last0, stacks = _checked_structure(mlps)
         # [n, d_out, d_in] stacked as stored, then viewed as [n, d_in, d_out] (no copy of W.T)
-        weights = [torch.stack([lins[d].weight for lins in linears]).transpose(1, 2)
-                   for d in range(len(linears[0]))]
-        biases = [torch.stack([lins[d].bias for lins in linears]) for d in range(len(linears[0]))]
+        weights = [w.leaf().transpose(1, 2) for w, _ in stacks]
+        biases = [b.leaf() for _, b in stacks]
         out = cls.__new__(cls)  # the shapes are right by construction: skip __init__'s check
         out.weights, out.biases = weights, biases
         out.activation, out.activate_last = act0 if act0 is not None else nn.Identity(), last0

@@ -1,9 +1,10 @@
 """The joint HetGPPO forward over all agents: encoders, message passing, decoders.
 
-One call runs every agent's networks for every sub-env, batched across agents: each agent's
-parameters are stacked at call time (:class:`~rllib_cohet.nn.StackedMLP`, differentiable,
-so gradients reach each agent's own RLModule) and the graph of all sub-envs is one PyG
-message-passing call (:class:`~rllib_cohet.nn.HetGPPOConv`). No agent runs its network over
+One call runs every agent's networks for every sub-env, batched across agents: each layer
+runs all agents at once on their parameters stacked (:class:`~rllib_cohet.nn.StackedMLP`;
+the agents' own parameters, shared as the rows of one leaf per layer, so gradients reach
+each agent's own RLModule), and the graph of all sub-envs is one PyG message-passing call
+(:class:`~rllib_cohet.nn.HetGPPOConv`). No agent runs its network over
 the whole graph to keep one node. Gradients of agent i's loss reach agent j's encoder
 through z_j (differentiable communication).
 
