@@ -150,19 +150,19 @@ class JointPPOLossMixin(PerUpdateMetricsMixin):
         policy_loss, mean_entropy = -mean(surrogate), mean(entropy)
         mean_vf, mean_vf_unclipped = mean(vf_clipped), mean(vf_loss)
         zero = torch.tensor(0.0, device=ratio.device)
-        losses = {}
+        # Per agent, by one unbind per metric (views, as indexing each agent would give)
+        per_agent = {
+            POLICY_LOSS_KEY: policy_loss.unbind(0),
+            VF_LOSS_KEY: mean_vf.unbind(0),
+            LEARNER_RESULTS_VF_LOSS_UNCLIPPED_KEY: mean_vf_unclipped.unbind(0),
+            LEARNER_RESULTS_VF_EXPLAINED_VAR_KEY: explained.unbind(0),
+            ENTROPY_KEY: mean_entropy.unbind(0),
+            LEARNER_RESULTS_KL_KEY: (mean_kl.unbind(0) if config.use_kl_loss
+                                     else (zero,) * len(group)),
+        }
         for k, mid in enumerate(group):
-            stats = {
-                POLICY_LOSS_KEY: policy_loss[k],
-                VF_LOSS_KEY: mean_vf[k],
-                LEARNER_RESULTS_VF_LOSS_UNCLIPPED_KEY: mean_vf_unclipped[k],
-                LEARNER_RESULTS_VF_EXPLAINED_VAR_KEY: explained[k],
-                ENTROPY_KEY: mean_entropy[k],
-                LEARNER_RESULTS_KL_KEY: mean_kl[k] if config.use_kl_loss else zero,
-            }
             # RLlib's log_dict(stats, key=mid, window=1), logged once per update
-            for name, value in stats.items():
-                self.log_last_value((mid, name), value)
-            losses[mid] = total[k]
-        return losses
+            for name, values in per_agent.items():
+                self.log_last_value((mid, name), values[k])
+        return dict(zip(group, total.unbind(0), strict=True))
 
