@@ -25,7 +25,9 @@ another device or dtype, ``load_state_dict(..., assign=True)``, ``param.data = .
 the sharing; :meth:`~StackedParameters.leaf` sees that (a parameter no longer at its row's
 address) and stacks again from the parameters' current values. Writes into the storage
 (the optimizer's step, ``load_state_dict``, RLlib's ``set_state``) keep it. A parameter
-that does not require grad (frozen) makes the leaf a plain ``torch.stack``, as before.
+that does not require grad (frozen) makes the leaf a plain ``torch.stack``, as before. A
+parameter in two different stacks (e.g. agents ``(a, b, c)`` in one forward, ``(a, b)`` in
+another) stays correct but is stacked again, a copy, each time the other stack is used.
 """
 
 from __future__ import annotations
