@@ -7,8 +7,9 @@ one learner at BenchMARL's setting (navigation, 3 agents, 60 envs, 6000 env step
 400), one sampled batch, then ``--reps`` pairs of ``learner.update`` (``--epochs`` epochs
 each, from the same state), the two ways alternating inside each pair and the pair's order
 alternating too, so that both see the same load. Prints per variant the median CPU
-milliseconds per minibatch update both ways, the ratio of the medians and the median of
-the per-pair ratios.
+milliseconds per minibatch update both ways (a ``learner.update`` call's CPU time over its
+minibatches, so its learner connectors and GAE are in it, the same both ways), the ratio of
+the medians and the median of the per-pair ratios.
 
     OMP_NUM_THREADS=1 python benchmarks/shared_stack_speed.py [--variants ippo hetgppo]
         [--reps 7] [--epochs 4]

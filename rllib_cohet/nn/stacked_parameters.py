@@ -51,8 +51,8 @@ class StackedParameters:
             dtype and device.
 
     Class attributes:
-        enabled: ``False`` (tests and benchmarks only) makes :meth:`leaf` a ``torch.stack`` of the
-            parameters every call, the reference the shared stack is tested against.
+        enabled: ``False`` (tests and benchmarks only) makes :meth:`leaf` a ``torch.stack``
+            of the parameters every call, the reference the shared stack is tested against.
     """
 
     enabled: bool = True
@@ -101,18 +101,19 @@ class StackedParameters:
         rows = leaf.detach()
         for k, p in enumerate(params):
             p.data = rows[k]
-        leaf.register_post_accumulate_grad_hook(self._hand_out_gradient(params))
-        self._leaf, self._params = leaf, tuple(weakref.ref(p) for p in params)
+        self._params = tuple(weakref.ref(p) for p in params)
+        leaf.register_post_accumulate_grad_hook(self._hand_out_gradient(self._params))
+        self._leaf = leaf
         self._row_bytes = rows[0].numel() * rows.element_size()
         return leaf
 
     @staticmethod
-    def _hand_out_gradient(params: list[nn.Parameter]):
-        """The leaf's hook: row ``k`` of its gradient becomes (or is added to) ``params[k]``'s.
+    def _hand_out_gradient(refs: tuple[weakref.ref, ...]):
+        """The leaf's hook: row ``k`` of its gradient becomes (or is added to) that of the
+        parameter ``refs[k]`` refers to.
 
-        It holds weak references: a leaf kept alive by a graph does not keep modules alive.
+        Weak references: a leaf kept alive by a graph does not keep the modules alive.
         """
-        refs = tuple(weakref.ref(p) for p in params)
 
         def hook(leaf: torch.Tensor) -> None:
             grad, leaf.grad = leaf.grad, None
