@@ -109,9 +109,13 @@ class JointPPOLossMixin(PerUpdateMetricsMixin):
         mask = batch[group[0]].get(Columns.LOSS_MASK)
         if mask is not None:
             num_valid = torch.sum(mask)
+            # The valid rows once per minibatch: each boolean index x[:, mask] would find
+            # them again (a nonzero and a host sync per mean); index_select takes the same
+            # entries in the same order, so each mean is the same number.
+            valid = mask.nonzero().squeeze(1)
 
             def mean(x: torch.Tensor) -> torch.Tensor:  # [n, B] -> [n]
-                return torch.sum(x[:, mask], dim=1) / num_valid
+                return torch.sum(x.index_select(1, valid), dim=1) / num_valid
         else:
 
             def mean(x: torch.Tensor) -> torch.Tensor:

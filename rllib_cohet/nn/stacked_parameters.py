@@ -71,13 +71,19 @@ class StackedParameters:
             raise RuntimeError(f"a module whose {self._name!r} was stacked has been freed")
         return [getattr(m, self._name) for m in modules]
 
-    def _shared(self, params: list[nn.Parameter]) -> bool:
-        """Whether every parameter still is its row of the current leaf."""
-        if self._leaf is None:
-            return False
-        base, step = self._leaf.data_ptr(), self._row_bytes
-        return all(ref() is p and p.data_ptr() == base + k * step and p.requires_grad
-                   for k, (ref, p) in enumerate(zip(self._params, params, strict=True)))
+    def _shared(self, leaf: torch.Tensor) -> bool:
+        """Whether every agent's parameter still is its row of ``leaf`` (the same object, at
+        its row's address, requiring grad). Runs on every :meth:`leaf` call: plain loops."""
+        address, step, name = leaf.data_ptr(), self._row_bytes, self._name
+        for module_ref, param_ref in zip(self._modules, self._params, strict=True):
+            module = module_ref()
+            p = None if module is None else module._parameters.get(name)
+            if p is None or p is not param_ref() or p.data_ptr() != address or (
+                not p.requires_grad
+            ):
+                return False
+            address += step
+        return True
 
     def leaf(self) -> torch.Tensor:
         """``[n, *shape]``: row ``k`` is agent ``k``'s parameter; gradients reach each agent's.
@@ -87,9 +93,9 @@ class StackedParameters:
         is frozen or empty, in inference mode (no leaf is made there), or when
         :attr:`enabled` is off.
         """
-        params = self.parameters()
-        if self._shared(params):
+        if self._leaf is not None and self._shared(self._leaf):
             return self._leaf
+        params = self.parameters()
         self._leaf, self._params = None, ()
         if not self.enabled or torch.is_inference_mode_enabled() or any(
             not p.requires_grad or p.numel() == 0 for p in params
@@ -119,14 +125,20 @@ class StackedParameters:
             grad, leaf.grad = leaf.grad, None
             if grad is None:
                 return
-            with torch.no_grad():
-                for ref, row in zip(refs, grad.unbind(0), strict=True):
-                    p = ref()
-                    if p is None:
-                        continue
-                    if p.grad is None:
-                        p.grad = row
-                    else:
-                        p.grad += row
+            if torch.is_grad_enabled():  # backward(create_graph=True): keep this off the graph
+                with torch.no_grad():
+                    hand_out(grad)
+            else:
+                hand_out(grad)
+
+        def hand_out(grad: torch.Tensor) -> None:
+            for ref, row in zip(refs, grad.unbind(0), strict=True):
+                p = ref()
+                if p is None:
+                    continue
+                if p.grad is None:
+                    p.grad = row
+                else:
+                    p.grad += row
 
         return hook
