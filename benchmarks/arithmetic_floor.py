@@ -30,10 +30,9 @@ import time
 
 import ray
 import torch
-from iteration_breakdown import PAPER, SMALL
+from iteration_breakdown import PAPER, SMALL, navigation_algo
 from torch.utils.flop_counter import FlopCounterMode
 
-from rllib_cohet.config import build_ppo_config
 
 SETTINGS = {"small": SMALL, "paper": PAPER}
 
@@ -54,11 +53,7 @@ def matmul_rate(agents: int, rows: int, width: int = 128, seconds: float = 1.0) 
 
 def measure(setting: dict, variant: str) -> tuple[float, float]:
     """(FLOPs counted in one iteration, CPU seconds of the next iteration)."""
-    config = build_ppo_config(
-        "navigation", variant, **{"scenario_kwargs": {"n_agents": setting["n_agents"]}},
-        num_envs_per_env_runner=setting["num_envs"], **setting["training"], seed=0,
-    )
-    algo = config.build_algo()
+    algo = navigation_algo(variant, setting)
     algo.train()  # warm-up
     with FlopCounterMode(display=False) as counter:
         algo.train()

@@ -76,14 +76,19 @@ def _time_method(obj: Any, method: str, seconds: dict[str, float], part: str) ->
     setattr(obj, method, _TimedCall(getattr(obj, method), seconds, part))
 
 
-def measure(variant: str, iterations: int, setting: dict[str, Any]) -> dict[str, float]:
-    """Median seconds per part over ``iterations`` iterations after one warm-up."""
+def navigation_algo(variant: str, setting: dict[str, Any]) -> Any:
+    """The algorithm of ``setting`` (:data:`SMALL`, :data:`PAPER` or one shaped like them)
+    for ``variant`` on navigation, seed 0: built, not trained yet.
+
+    Also builds through the older ``build_ppo_config`` signature, from before the settings
+    redesign (``--compare-with`` a checkout such as 8f2d7be, the code the training-speed
+    issue measured: settings passed as dicts). The other benchmarks that time or count
+    this setting (``op_census.py``, ``math_replay.py``, ``arithmetic_floor.py``) build here.
+    """
     from rllib_cohet.config import build_ppo_config
 
     n = setting["n_agents"]
     if "training" in inspect.signature(build_ppo_config).parameters:
-        # a checkout from before the settings redesign (--compare-with, e.g. 8f2d7be, the
-        # code the training-speed issue measured): settings passed as dicts
         config = build_ppo_config(
             "navigation", variant, env_config={"scenario_kwargs": {"n_agents": n}},
             num_envs_per_env_runner=setting["num_envs"], training=dict(setting["training"]),
@@ -94,7 +99,12 @@ def measure(variant: str, iterations: int, setting: dict[str, Any]) -> dict[str,
             "navigation", variant, **{"scenario_kwargs": {"n_agents": n}},
             num_envs_per_env_runner=setting["num_envs"], **setting["training"], seed=0,
         )
-    algo = config.build_algo()
+    return config.build_algo()
+
+
+def measure(variant: str, iterations: int, setting: dict[str, Any]) -> dict[str, float]:
+    """Median seconds per part over ``iterations`` iterations after one warm-up."""
+    algo = navigation_algo(variant, setting)
     algo.train()  # warm-up
     seconds: dict[str, float] = dict.fromkeys(PARTS, 0.0)
     learner = algo.learner_group._learner

@@ -35,10 +35,9 @@ from collections.abc import Callable
 
 import ray
 import torch
-from iteration_breakdown import PAPER, SMALL
+from iteration_breakdown import PAPER, SMALL, navigation_algo
 from torch.utils._python_dispatch import TorchDispatchMode
 
-from rllib_cohet.config import build_ppo_config
 
 #: aten op -> a call of it on tensors of the recorded shapes (``None``: not a tensor).
 REPLAY: dict[str, Callable[..., torch.Tensor]] = {
@@ -124,10 +123,7 @@ def main() -> None:
     variant = args.variant or setting["variant"] or "hetgppo"
     ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
     load = os.getloadavg()[0]
-    algo = build_ppo_config(
-        "navigation", variant, **{"scenario_kwargs": {"n_agents": setting["n_agents"]}},
-        num_envs_per_env_runner=setting["num_envs"], **setting["training"], seed=0,
-    ).build_algo()
+    algo = navigation_algo(variant, setting)
     algo.train()  # warm-up
     update_s, calls = counted_update(algo)
     algo.stop()

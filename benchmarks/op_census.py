@@ -40,7 +40,7 @@ import ray
 import torch
 from torch.utils._python_dispatch import TorchDispatchMode
 
-from iteration_breakdown import PAPER, SMALL
+from iteration_breakdown import PAPER, SMALL, navigation_algo
 
 PER_MINIBATCH = ("forward", "loss", "backward", "optimizer", "other")
 
@@ -87,13 +87,7 @@ class _ConnectorInPart:
 
 def census_of(variant: str, setting: dict[str, Any]) -> tuple[OpCensus, int]:
     """The census of one ``algo.train()`` after a warm-up, and its minibatch updates."""
-    from rllib_cohet.config import build_ppo_config
-
-    config = build_ppo_config(
-        "navigation", variant, **{"scenario_kwargs": {"n_agents": setting["n_agents"]}},
-        num_envs_per_env_runner=setting["num_envs"], **setting["training"], seed=0,
-    )
-    algo = config.build_algo()
+    algo = navigation_algo(variant, setting)
     algo.train()  # warm-up: optimizer state, PyG's propagate template
     learner = algo.learner_group._learner
     census, calls = OpCensus(), collections.Counter()
