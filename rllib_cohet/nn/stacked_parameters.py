@@ -125,20 +125,14 @@ class StackedParameters:
             grad, leaf.grad = leaf.grad, None
             if grad is None:
                 return
-            if torch.is_grad_enabled():  # backward(create_graph=True): keep this off the graph
-                with torch.no_grad():
-                    hand_out(grad)
-            else:
-                hand_out(grad)
-
-        def hand_out(grad: torch.Tensor) -> None:
-            for ref, row in zip(refs, grad.unbind(0), strict=True):
-                p = ref()
-                if p is None:
-                    continue
-                if p.grad is None:
-                    p.grad = row
-                else:
-                    p.grad += row
+            with torch.no_grad():
+                for ref, row in zip(refs, grad.unbind(0), strict=True):
+                    p = ref()
+                    if p is None:
+                        continue
+                    if p.grad is None:
+                        p.grad = row
+                    else:
+                        p.grad += row
 
         return hook
