@@ -16,10 +16,10 @@ SMALL = {"train_batch_size_per_learner": 600, "minibatch_size": 200, "num_epochs
 ENV = {"max_steps": 10}
 
 
-def _algo(variant, policy=None, scenario="navigation", **cohet):
+def _algo(variant, policy=None, scenario="navigation", num_envs=30, **cohet):
     kwargs = {"policy": policy, **cohet} if variant.startswith("cohet") else {}
     return build_ppo_config(
-        scenario, variant, **ENV, num_envs_per_env_runner=30,
+        scenario, variant, **ENV, num_envs_per_env_runner=num_envs,
         **SMALL, seed=0, **kwargs,
     ).build_algo()
 
@@ -98,7 +98,10 @@ def test_dynamics_models_are_checkpointed_and_never_on_env_runners(ray_session, 
      ("cohet_self", "ippo_mlp"), ("cohet_team", "ippo")],
 )
 def test_trains_two_iterations_on_sampling(ray_session, variant, policy):
-    algo = _algo(variant, policy, scenario="sampling")
+    # 60 sub-envs: one 10-step episode each per iteration. VMAS's sampling scenario spends
+    # seconds in every batched reset (it normalises its density on a grid), so one reset per
+    # iteration instead of two.
+    algo = _algo(variant, policy, scenario="sampling", num_envs=60)
     results = [algo.train() for _ in range(2)]
     algo.stop()
     assert results[-1]["env_runners"]["num_env_steps_sampled_lifetime"] == 1200

@@ -57,7 +57,10 @@ def _config(variant: str, num_learners: int):
         **{"train_batch_size_per_learner": 40, "minibatch_size": 20, "num_epochs": 2})
 
 
-@pytest.mark.parametrize("variant", ["hetgppo", "cohet_team"])
+# cohet_team only: its learner is HetGPPO's (CoHetHetGPPOLearner = CoHetLearnerMixin +
+# HetGPPOLearner) plus the dynamics module, so it runs hetgppo's data-parallel path too
+# (whose step the test above checks against one learner).
+@pytest.mark.parametrize("variant", ["cohet_team"])
 def test_two_learners_train_and_checkpoints_move_between_1_and_2(variant, ray_session,
                                                                   tmp_path):
     from ray.rllib.algorithms.algorithm import Algorithm

@@ -72,7 +72,9 @@ def _weights(algo):
 @pytest.mark.parametrize("scenario", ["navigation", "sampling"])
 def test_trains_two_iterations(ray_session, scenario, variant):
     config = build_ppo_config(
-        scenario, variant, **{"max_steps": 10}, num_envs_per_env_runner=30,
+        # 60 sub-envs: one 10-step episode each per iteration (one reset of VMAS's sampling
+        # scenario, seconds each, instead of two)
+        scenario, variant, **{"max_steps": 10}, num_envs_per_env_runner=60,
         **{**SMALL, "lr": 1e-3}, seed=0,
     )
     algo = config.build_algo()

@@ -21,9 +21,11 @@ REFERENCE = {
 }
 
 
-def _rollout(scenario, kwargs: dict, num_envs: int = 16, steps: int = 120):
+def _rollout(scenario, kwargs: dict, num_envs: int = 64, steps: int = 40, every: int = 20):
     """Observations, rewards and collision terms of ``steps`` steps of fixed random actions:
-    each sub-env's agents push one way (into walls and passage boxes), with noise."""
+    each sub-env's agents push one way (into walls and passage boxes), with noise; all
+    sub-envs reset every ``every`` steps. (VMAS's own scenario costs about the same per step
+    at 16 sub-envs as at 64, so many sub-envs and few steps keep the test short.)"""
     env = vmas.make_env(scenario, num_envs=num_envs, seed=7, continuous_actions=True, **kwargs)
     actions = torch.Generator().manual_seed(3)
     angle = torch.rand(num_envs, 1, generator=actions) * 2 * torch.pi
@@ -34,7 +36,7 @@ def _rollout(scenario, kwargs: dict, num_envs: int = 16, steps: int = 120):
              for _ in env.agents]
         obs, rews, _, _ = env.step(u)
         out.append((torch.stack(obs), torch.stack(rews), env.scenario.collision_rew.clone()))
-        if step % 40 == 39:
+        if step % every == every - 1:
             env.reset()
     return out
 

@@ -15,7 +15,7 @@ print([round(float(next(runner.module[f"agent_{k}"].parameters()).sum()), 5) for
 
 def test_initial_weights_do_not_depend_on_the_string_hash_seed():
     outputs = []
-    for hash_seed in ("1", "2", "3"):
+    for hash_seed in ("1", "2"):  # two orders of string hashing
         env = {**os.environ, "PYTHONHASHSEED": hash_seed, "OMP_NUM_THREADS": "1"}
         proc = run([sys.executable, "-c", SCRIPT], env=env)
         assert proc.returncode == 0, proc.stderr[-3000:]
