@@ -71,9 +71,9 @@ def _weights(algo):
 @pytest.mark.parametrize("variant", ["hetgppo", "ippo"])
 @pytest.mark.parametrize("scenario", ["navigation", "sampling"])
 def test_trains_two_iterations(ray_session, scenario, variant):
+    # 60 sub-envs: one 10-step episode each per iteration (on sampling, one of VMAS's
+    # batched resets, seconds each, instead of two)
     config = build_ppo_config(
-        # 60 sub-envs: one 10-step episode each per iteration (one reset of VMAS's sampling
-        # scenario, seconds each, instead of two)
         scenario, variant, **{"max_steps": 10}, num_envs_per_env_runner=60,
         **{**SMALL, "lr": 1e-3}, seed=0,
     )
