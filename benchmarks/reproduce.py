@@ -38,7 +38,11 @@ end of every sweep) writes docs/results.md and the figures from the CSVs alone.
 
 Stopping: SIGTERM or Ctrl-C stops the runs and exits (they resume from their checkpoints);
 ``touch <results>/STOP`` lets the running runs finish and starts no new ones (the next
-sweep removes the file).
+sweep removes the file). ``--time-limit 2h40m`` (for a session or a machine lent for a
+while) starts a job only when it is expected to end within the limit, the next pending one
+in the plan's order that does (``reproduce_schedule.py`` says how a job's seconds are
+estimated from the committed rows), stops whatever still runs when the limit is reached,
+and writes the report.
 
 Running a finished job again from scratch: ``--forget KEY ... --why "..."`` removes its rows,
 curve and Tune folder (a search: its trials), logs the keys and the reason (the report lists
@@ -75,6 +79,8 @@ from reproduce_records import (  # noqa: E402
     remove_rows,
     write_curve,
 )
+
+from reproduce_schedule import expected_seconds, format_duration, parse_duration  # noqa: E402
 
 from rllib_cohet.progress import RunsProgress  # noqa: E402
 from rllib_cohet.runs import ITERATION, find_runs  # noqa: E402
@@ -119,6 +125,7 @@ class Job:
     beta_source: str = ""
     beta_mode: str = ""
     betas: tuple[float, ...] = ()
+    n_agents: int | None = None  # Table 3: the agents it sets (else the scenario's own)
 
     def storage(self, results: Path) -> Path:
         return results / self.kind / self.key
@@ -214,7 +221,7 @@ def plan(args: argparse.Namespace) -> list[Job]:
                 jobs.append(Job("table3", f"navigation_cohet_team_n{n}_s{seed}", "navigation",
                                 "cohet_team", f"{folder}/navigation_team.yaml",
                                 (*common, f"environment.scenario_kwargs.n_agents={n}"),
-                                iters3, seed=seed, beta_source="authors"))
+                                iters3, seed=seed, beta_source="authors", n_agents=n))
     return jobs
 
 
@@ -377,11 +384,27 @@ def _pending(args: argparse.Namespace, skip: set[str]) -> tuple[list[Job], int]:
     return [j for j in jobs if j.key not in done and j.key not in skip], len(jobs)
 
 
+def job_seconds(job: Job, args: argparse.Namespace, rows: list[RunRecord]) -> float | None:
+    """The seconds ``job`` is expected to take, from the finished runs' ``rows``
+    (:func:`reproduce_schedule.expected_seconds`); None when no row tells."""
+    trials = len(job.betas) * len(args.search_seeds) if job.kind == "search" else 1
+    return expected_seconds(rows, scenario=job.scenario, variant=job.variant,
+                            iterations=job.iterations, trials=trials, n_agents=job.n_agents)
+
+
+def finished_rows(args: argparse.Namespace) -> list[RunRecord]:
+    """Every row of table1.csv and table3.csv, in the order written."""
+    return [r for name in TABLES.values() for r in read_records(args.docs / name, RunRecord)]
+
+
 def sweep(args: argparse.Namespace) -> list[str]:
     """Runs the pending jobs, ``--jobs`` at a time; returns the keys of the failed ones.
 
     The plan is read again whenever a job ends (a finished search adds its scenario's
-    searched-beta runs). Logs in ``<results>/logs/<key>.log``.
+    searched-beta runs). Logs in ``<results>/logs/<key>.log``. With ``--time-limit``, a
+    free slot takes the first pending job expected to end within the limit (a job nothing
+    is known of, when no run has finished at all); when none fits and none runs, or when
+    the limit is reached (its runs stopped, to resume from their checkpoints), it returns.
     """
     logs = args.results / "logs"
     logs.mkdir(parents=True, exist_ok=True)
@@ -407,13 +430,47 @@ def sweep(args: argparse.Namespace) -> list[str]:
 
     signal.signal(signal.SIGTERM, terminate)
     signal.signal(signal.SIGINT, terminate)
+    deadline = None if args.time_limit is None else time.monotonic() + args.time_limit
+    if deadline is not None:
+        end = datetime.datetime.now(datetime.timezone.utc) + datetime.timedelta(
+            seconds=args.time_limit)
+        print(f"time limit {format_duration(args.time_limit)}: a job starts only if it is "
+              f"expected to end by {end:%H:%M} UTC", flush=True)
+    told: set[str] = set()
+
+    def next_job() -> Job | None:
+        """Takes the job a free slot runs next out of ``todo`` (None: none fits)."""
+        if deadline is None:
+            return todo.pop(0) if todo else None
+        rows, left = finished_rows(args), deadline - time.monotonic()
+        for i, job in enumerate(todo):
+            seconds = job_seconds(job, args, rows)
+            if seconds is None or seconds <= left:
+                return todo.pop(i)
+            if i == 0 and job.key not in told:
+                told.add(job.key)
+                print(f"  {job.key}: about {format_duration(seconds)}, "
+                      f"{format_duration(left)} left: not started; trying the jobs after it",
+                      flush=True)
+        return None
+
     while todo or running:
+        if deadline is not None and time.monotonic() >= deadline:
+            print(f"  time limit reached: stopping {len(running)} run(s) (they resume from "
+                  f"their last checkpoint while their Tune folders are there)", flush=True)
+            for _, proc, _, _ in running.values():
+                proc.terminate()
+            for _, proc, _, _ in running.values():
+                proc.wait()
+            break
         if todo and stop_file.exists():
             print(f"  {stop_file} exists: no new jobs; waiting for {len(running)} to end",
                   flush=True)
             todo = []
         while todo and len(running) < args.jobs:
-            job = todo.pop(0)
+            job = next_job()
+            if job is None:
+                break
             state = job.state(args.results)
             if state == "new" and job.storage(args.results).exists():
                 shutil.rmtree(job.storage(args.results))  # never saved a resumable state
@@ -426,6 +483,10 @@ def sweep(args: argparse.Namespace) -> list[str]:
             proc = subprocess.Popen(command(job, args, state), cwd=ROOT, stdout=log,
                                     stderr=subprocess.STDOUT)
             running[job.key] = (job, proc, time.perf_counter(), _git_commit())
+        if todo and not running:  # (with a time limit) nothing fits in the time left
+            print(f"  {len(todo)} pending job(s), none expected to end within the time "
+                  f"limit: ending", flush=True)
+            break
         time.sleep(args.poll_s)
         for key, (job, proc, t0, commit) in list(running.items()):
             if proc.poll() is None:
@@ -483,6 +544,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--checkpoint-freq", type=int, default=5)
     p.add_argument("--jobs", type=int, default=1, help="runs at a time")
     p.add_argument("--cpus-per-job", type=int, default=1)
+    p.add_argument("--time-limit", metavar="DURATION",
+                   help="e.g. 2h40m: start only jobs expected to end within it, stop the "
+                        "rest when it is reached, then write the report")
     p.add_argument("--ray-address", help="run every job on this Ray cluster")
     p.add_argument("--results", type=Path, default=ROOT / "results" / "reproduce_reference",
                    help="Tune folders and logs (not committed)")
@@ -510,6 +574,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
         p.error("--forget needs --why \"...\" (the reason goes into the report)")
     if args.batch % args.envs:
         p.error(f"--batch {args.batch} is not a multiple of --envs {args.envs}")
+    if args.time_limit is not None:
+        try:
+            args.time_limit = parse_duration(args.time_limit)
+        except ValueError as e:
+            p.error(f"--time-limit: {e}")
     args.results = args.results.resolve()
     return args
 

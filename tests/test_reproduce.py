@@ -168,6 +168,93 @@ def test_sweep_runs_pending_jobs_and_skips_done_ones(reproduce, tmp_path, monkey
     assert "sampling_ippo_s0: FAILED (it broke)" in capsys.readouterr().out
 
 
+def _row(scenario, variant, wall_s, n_agents=4, key="k", table="table1"):
+    from reproduce_records import RunRecord
+
+    return RunRecord(key, table, scenario, variant, n_agents, "", "", "", 0, 34, 204000, 1.0,
+                     2.0, NAN, NAN, NAN, wall_s, "abc")
+
+
+def test_time_limit_parses_durations_and_names_a_bad_one(reproduce, tmp_path):
+    from reproduce_schedule import format_duration, parse_duration
+
+    assert [parse_duration(t) for t in ("2h40m", "95m", "1.5h", "3600", "90s", "1h0m30s")] == [
+        9600, 5700, 5400, 3600, 90, 3630]
+    for bad in ("2 hours", "", "0m", "h", "40m2h"):
+        with pytest.raises(ValueError, match="2h40m|more than 0"):
+            parse_duration(bad)
+    assert [format_duration(x) for x in (45, 750, 3900, 34060)] == [
+        "45s", "12m30s", "1h05m", "9h27m"]
+    assert _args(reproduce, tmp_path, "--time-limit", "2h40m").time_limit == 9600
+    with pytest.raises(SystemExit):
+        _args(reproduce, tmp_path, "--time-limit", "soon")
+
+
+def test_a_jobs_seconds_come_from_the_latest_rows_of_its_kind(reproduce, tmp_path):
+    """STARTUP_S + iterations x trials x the median seconds per iteration (see
+    reproduce_schedule), numbers by hand; every row has 34 iterations."""
+    from reproduce_schedule import RECENT, STARTUP_S, expected_seconds
+
+    assert (STARTUP_S, RECENT) == (60.0, 4)
+    rows = [_row("flocking", "hetgppo", 3400),  # 100 s per iteration
+            _row("flocking", "hetgppo", 1700),  # 50
+            _row("flocking", "cohet_team", 340),  # 10
+            _row("navigation", "cohet_team", 680),  # 20, 4 agents
+            *(_row("sampling", "ippo", 34 * r) for r in (1000, 1, 2, 3, 4))]
+
+    def seconds(scenario, variant, iterations=34, **kw):
+        return expected_seconds(rows, scenario=scenario, variant=variant,
+                                iterations=iterations, **kw)
+
+    assert seconds("flocking", "hetgppo") == 60 + 34 * 75  # its variant's: median(100, 50)
+    assert seconds("flocking", "ippo") == 60 + 34 * 50  # no ippo row: the scenario's rows
+    assert seconds("sampling", "ippo") == 60 + 34 * 2.5  # the latest 4 only: 1, 2, 3, 4
+    # a search: 3 betas x 2 seeds of 10 iterations, one after another
+    assert seconds("flocking", "cohet_team", 10, trials=6) == 60 + 10 * 6 * 10
+    # Table 3: no 8-agent row, so the 4-agent rate scaled by 8 / 4; a 4-agent one is as is
+    assert seconds("navigation", "cohet_team", n_agents=8) == 60 + 34 * 40
+    assert seconds("navigation", "cohet_team", n_agents=4) == 60 + 34 * 20
+    # a scenario with no row: the slowest scenario's rate (flocking: median(100, 50, 10))
+    assert seconds("reverse_transport", "ippo") == 60 + 34 * 50
+    assert expected_seconds([], scenario="flocking", variant="ippo", iterations=34) is None
+
+
+def test_sweep_with_a_time_limit_starts_what_fits_and_stops_at_the_limit(
+        reproduce, tmp_path, monkeypatch, capsys):
+    import time
+
+    from reproduce_records import append_records
+
+    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--variants", "ippo",
+                 "hetgppo", "--seeds", "2", "--search-steps", "0", "--table3-steps", "0",
+                 "--jobs", "2", "--poll-s", "0.05", "--time-limit", "10m")
+    # seed 0 done: ippo at 1000 s per iteration, hetgppo at 1 s
+    append_records(args.docs / "table1.csv", [
+        _row("sampling", "ippo", 34000, 3, key="sampling_ippo_s0"),
+        _row("sampling", "hetgppo", 34, 3, key="sampling_hetgppo_s0")])
+    started = []
+    monkeypatch.setattr(reproduce, "command", lambda job, a, state: started.append(job.key)
+                        or [sys.executable, "-c", "pass"])
+    monkeypatch.setattr(reproduce, "record", lambda job, a, wall, commit: None)
+    assert reproduce.sweep(args) == []
+    out = capsys.readouterr().out
+    # ippo s1 (60 + 34 x 1000 s) does not fit in 10 minutes; hetgppo s1 (94 s) after it does
+    assert started == ["sampling_hetgppo_s1"]
+    assert "sampling_ippo_s1: about 9h27m, 10m00s left: not started" in out
+    assert "1 pending job(s), none expected to end within the time limit: ending" in out
+    # nothing is known (no rows): jobs start; at the limit the running ones are stopped
+    args.docs, args.jobs, args.time_limit, started[:] = tmp_path / "empty", 1, 1.0, []
+    monkeypatch.setattr(reproduce, "command", lambda job, a, state: started.append(job.key)
+                        or [sys.executable, "-c", "import time; time.sleep(120)"])
+    recorded = []
+    monkeypatch.setattr(reproduce, "record", lambda job, a, wall, commit: recorded.append(1))
+    begin = time.monotonic()
+    assert reproduce.sweep(args) == []
+    assert time.monotonic() - begin < 60  # not the 120 s the run would take
+    assert started == ["sampling_ippo_s0"] and recorded == []
+    assert "time limit reached: stopping 1 run(s)" in capsys.readouterr().out
+
+
 def test_report_intervals_and_verdicts(reproduce, tmp_path):
     from reproduce_records import RunRecord, append_records
 

@@ -1,0 +1,98 @@
+"""The campaign's time limit: how long a job should take, and which pending job still fits.
+
+``reproduce.py --time-limit 2h40m`` starts a job only when it is expected to end before the
+limit, so that a session that ends (and a machine that is given back with it, taking the
+Tune folders and their checkpoints along) cuts off as little training as possible. The
+estimate comes from the committed rows alone:
+
+    seconds(job) = STARTUP_S + iterations(job) * trials(job) * rate
+
+where ``rate`` is the median of ``wall_s / iterations`` over the latest :data:`RECENT` rows
+of the job's scenario and variant (its scenario's, when the variant has none yet; Table 3:
+rows with its number of agents first, else the scenario's scaled to it), ``trials`` is 1
+for a run and betas x seeds for a beta search (its trials run one after another on one
+CPU), and ``wall_s`` is Tune's training seconds of the run. A scenario with no row yet gets
+the slowest rate of any scenario, so a job nothing is known of starts only when there is
+time for the slowest kind (a scenario with more agents may still take longer).
+"""
+
+from __future__ import annotations
+
+import re
+import statistics
+from collections.abc import Sequence
+
+#: Seconds a job takes besides its training iterations (Ray's start, building the
+#: algorithm, the last checkpoint), measured: 30 to 50 s between ``start`` and the first
+#: iteration on the campaign's machine.
+STARTUP_S = 60.0
+#: How many of the latest rows an estimate reads (the machine's speed drifts between days).
+RECENT = 4
+
+_DURATION = re.compile(r"^(?:(\d+(?:\.\d+)?)h)?(?:(\d+(?:\.\d+)?)m)?(?:(\d+(?:\.\d+)?)s?)?$")
+
+
+def parse_duration(text: str) -> float:
+    """Seconds of ``text``: ``2h40m``, ``95m``, ``1.5h``, ``3600s`` or ``3600``.
+
+    Raises:
+        ValueError: ``text`` is none of these, or zero.
+    """
+    match = _DURATION.match(text.strip())
+    if not text.strip() or match is None or not any(match.groups()):
+        raise ValueError(f"time limit {text!r}: give hours, minutes and/or seconds, e.g. "
+                         f"2h40m, 95m or 3600")
+    hours, minutes, seconds = (float(g) if g else 0.0 for g in match.groups())
+    total = 3600 * hours + 60 * minutes + seconds
+    if total <= 0:
+        raise ValueError(f"time limit {text!r}: must be more than 0 seconds")
+    return total
+
+
+def format_duration(seconds: float) -> str:
+    """``1h05m``, ``12m30s`` or ``45s``."""
+    s = max(0, round(seconds))
+    if s >= 3600:
+        return f"{s // 3600}h{s % 3600 // 60:02d}m"
+    return f"{s // 60}m{s % 60:02d}s" if s >= 60 else f"{s}s"
+
+
+def _rate(rows: Sequence, n_agents: int | None = None) -> float | None:
+    """Median seconds per iteration of the latest :data:`RECENT` of ``rows``; with
+    ``n_agents``, each row's rate is scaled by ``n_agents / its agents`` first."""
+    rates = [r.wall_s / r.iterations * (n_agents / r.n_agents if n_agents else 1.0)
+             for r in rows if r.iterations > 0 and r.wall_s == r.wall_s and r.wall_s > 0]
+    return statistics.median(rates[-RECENT:]) if rates else None
+
+
+def seconds_per_iteration(rows: Sequence, scenario: str, variant: str,
+                          n_agents: int | None = None) -> float | None:
+    """The rate an estimate uses (see the module's docstring); None with no rows at all.
+
+    ``rows``: RunRecords of table1.csv and table3.csv, in the order they were written.
+    ``n_agents``: a Table 3 job's agents: rows with that many agents count first; else the
+    scenario's rows, their rates scaled to ``n_agents`` (linearly: one network per agent).
+    """
+    same = [r for r in rows if (r.scenario, r.variant) == (scenario, variant)]
+    in_scenario = [r for r in rows if r.scenario == scenario]
+    if n_agents is not None:
+        tries = [([r for r in same if r.n_agents == n_agents], None),
+                 ([r for r in in_scenario if r.n_agents == n_agents], None),
+                 (same, n_agents), (in_scenario, n_agents)]
+    else:
+        tries = [(same, None), (in_scenario, None)]
+    for pick, scale in tries:
+        rate = _rate(pick, scale)
+        if rate is not None:
+            return rate
+    known = [_rate([r for r in rows if r.scenario == s]) for s in sorted({r.scenario
+                                                                          for r in rows})]
+    known = [r for r in known if r is not None]
+    return max(known) if known else None
+
+
+def expected_seconds(rows: Sequence, *, scenario: str, variant: str, iterations: int,
+                     trials: int = 1, n_agents: int | None = None) -> float | None:
+    """``STARTUP_S + iterations * trials * rate``; None when no row tells a rate."""
+    rate = seconds_per_iteration(rows, scenario, variant, n_agents)
+    return None if rate is None else STARTUP_S + iterations * trials * rate
