@@ -23,8 +23,9 @@ import statistics
 from collections.abc import Sequence
 
 #: Seconds a job takes besides its training iterations (Ray's start, building the
-#: algorithm, the last checkpoint), measured: 30 to 50 s between ``start`` and the first
-#: iteration on the campaign's machine.
+#: algorithm, the last checkpoint, the shutdown). Measured on two flocking runs of the
+#: campaign (2026-12-20), as the subprocess's wall seconds minus Tune's training seconds:
+#: 32 and 33 s. 60 leaves a margin for a loaded machine.
 STARTUP_S = 60.0
 #: How many of the latest rows an estimate reads (the machine's speed drifts between days).
 RECENT = 4
