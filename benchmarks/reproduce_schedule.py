@@ -8,12 +8,24 @@ estimate comes from the committed rows alone:
     seconds(job) = STARTUP_S + iterations(job) * trials(job) * rate
 
 where ``rate`` is the median of ``wall_s / iterations`` over the latest :data:`RECENT` rows
-of the job's scenario and variant (its scenario's, when the variant has none yet; Table 3:
-rows with its number of agents first, else the scenario's scaled to it), ``trials`` is 1
-for a run and betas x seeds for a beta search (its trials run one after another on one
-CPU), and ``wall_s`` is Tune's training seconds of the run. A scenario with no row yet gets
-the slowest rate of any scenario, so a job nothing is known of starts only when there is
-time for the slowest kind (a scenario with more agents may still take longer).
+that tell most about the job, tried in this order:
+
+1. its scenario and variant with its number of agents;
+2. its scenario and variant with another number of agents (Table 3), scaled to its agents;
+3. its variant in the other scenarios, scaled to its agents;
+4. its scenario's other variants, as they are;
+5. with none of these: the slowest rate of any scenario, so a job nothing is known of
+   starts only when there is time for the slowest kind.
+
+A job's agents are its own (Table 3) or those of its scenario's latest Table 1 row. Scaling goes by
+``(n / n_row) ** 2`` for the variants that pass messages (their edge networks run on every
+pair of agents within the radius, up to ``n (n - 1)`` pairs) and by ``n / n_row`` for IPPO
+(one network per agent). Measured in the campaign (2026-12-20, two runs sharing the
+cores): reverse transport with 8 agents took 21 s per iteration with IPPO and 140-160 s
+with HetGPPO, where linear scaling from the 4-agent HetGPPO rows (28-55 s) said 55-110 s
+and quadratic 110-220 s. Quadratic errs long, so a job seldom starts that the limit then
+cuts off. ``trials`` is 1 for a run and betas x seeds for a beta search (its trials run
+one after another on one CPU), and ``wall_s`` is Tune's training seconds of the run.
 """
 
 from __future__ import annotations
@@ -58,10 +70,22 @@ def format_duration(seconds: float) -> str:
     return f"{s // 60}m{s % 60:02d}s" if s >= 60 else f"{s}s"
 
 
+#: The variant whose agents pass no messages: its cost grows with the agents, not the pairs.
+NO_MESSAGES = "ippo"
+
+
+def agents_scale(variant: str, n_agents: int, n_row: int) -> float:
+    """How much slower an iteration of ``variant`` is with ``n_agents`` than with ``n_row``:
+    ``n_agents / n_row`` for IPPO, ``(n_agents / n_row) ** 2`` for the message passers."""
+    ratio = n_agents / n_row
+    return ratio if variant == NO_MESSAGES else ratio * ratio
+
+
 def _rate(rows: Sequence, n_agents: int | None = None) -> float | None:
     """Median seconds per iteration of the latest :data:`RECENT` of ``rows``; with
-    ``n_agents``, each row's rate is scaled by ``n_agents / its agents`` first."""
-    rates = [r.wall_s / r.iterations * (n_agents / r.n_agents if n_agents else 1.0)
+    ``n_agents``, each row's rate is scaled to it first (:func:`agents_scale`)."""
+    rates = [r.wall_s / r.iterations
+             * (agents_scale(r.variant, n_agents, r.n_agents) if n_agents else 1.0)
              for r in rows if r.iterations > 0 and r.wall_s == r.wall_s and r.wall_s > 0]
     return statistics.median(rates[-RECENT:]) if rates else None
 
@@ -71,17 +95,18 @@ def seconds_per_iteration(rows: Sequence, scenario: str, variant: str,
     """The rate an estimate uses (see the module's docstring); None with no rows at all.
 
     ``rows``: RunRecords of table1.csv and table3.csv, in the order they were written.
-    ``n_agents``: a Table 3 job's agents: rows with that many agents count first; else the
-    scenario's rows, their rates scaled to ``n_agents`` (linearly: one network per agent).
+    ``n_agents``: the job's agents (Table 3); None: those of its scenario's latest Table 1
+    row.
     """
-    same = [r for r in rows if (r.scenario, r.variant) == (scenario, variant)]
     in_scenario = [r for r in rows if r.scenario == scenario]
-    if n_agents is not None:
-        tries = [([r for r in same if r.n_agents == n_agents], None),
-                 ([r for r in in_scenario if r.n_agents == n_agents], None),
-                 (same, n_agents), (in_scenario, n_agents)]
-    else:
-        tries = [(same, None), (in_scenario, None)]
+    table1 = [r for r in in_scenario if r.table == "table1"]
+    if n_agents is None and table1:
+        n_agents = table1[-1].n_agents
+    same = [r for r in in_scenario if r.variant == variant]
+    elsewhere = [r for r in rows if r.variant == variant and r.scenario != scenario]
+    tries = [([r for r in same if r.n_agents == n_agents], None), (same, n_agents),
+             (elsewhere if n_agents else [], n_agents),
+             ([r for r in in_scenario if r.n_agents == n_agents], None)]
     for pick, scale in tries:
         rate = _rate(pick, scale)
         if rate is not None:

@@ -193,29 +193,40 @@ def test_time_limit_parses_durations_and_names_a_bad_one(reproduce, tmp_path):
 def test_a_jobs_seconds_come_from_the_latest_rows_of_its_kind(reproduce, tmp_path):
     """STARTUP_S + iterations x trials x the median seconds per iteration (see
     reproduce_schedule), numbers by hand; every row has 34 iterations."""
-    from reproduce_schedule import RECENT, STARTUP_S, expected_seconds
+    from reproduce_schedule import RECENT, STARTUP_S, agents_scale, expected_seconds
 
     assert (STARTUP_S, RECENT) == (60.0, 4)
-    rows = [_row("flocking", "hetgppo", 3400),  # 100 s per iteration
+    rows = [_row("reverse_transport", "ippo", 34 * 21, n_agents=8),  # 21 s per iteration
+            _row("joint_passage", "hetgppo", 340, n_agents=2),  # 10
+            _row("flocking", "hetgppo", 3400),  # 100, 4 agents
             _row("flocking", "hetgppo", 1700),  # 50
             _row("flocking", "cohet_team", 340),  # 10
-            _row("navigation", "cohet_team", 680),  # 20, 4 agents
+            _row("navigation", "cohet_team", 680),  # 20
             *(_row("sampling", "ippo", 34 * r) for r in (1000, 1, 2, 3, 4))]
 
     def seconds(scenario, variant, iterations=34, **kw):
         return expected_seconds(rows, scenario=scenario, variant=variant,
                                 iterations=iterations, **kw)
 
+    assert (agents_scale("ippo", 8, 4), agents_scale("hetgppo", 8, 4),
+            agents_scale("cohet_self", 2, 4)) == (2.0, 4.0, 0.25)
     assert seconds("flocking", "hetgppo") == 60 + 34 * 75  # its variant's: median(100, 50)
-    assert seconds("flocking", "ippo") == 60 + 34 * 50  # no ippo row: the scenario's rows
     assert seconds("sampling", "ippo") == 60 + 34 * 2.5  # the latest 4 only: 1, 2, 3, 4
+    # no row of its own: its variant in the other scenarios, scaled to its agents (IPPO
+    # linearly, the message passers by the square), the latest 4 of them
+    assert seconds("flocking", "ippo") == 60 + 34 * 2.5  # sampling's, 4 agents as flocking
+    assert seconds("joint_passage", "ippo") == 60 + 34 * 1.25  # sampling's 1-4 x 2 / 4
+    # joint passage's 10 x (8 / 2)^2, flocking's 100 and 50 x (8 / 4)^2: median(160, 400, 200)
+    assert seconds("reverse_transport", "hetgppo") == 60 + 34 * 200
+    # nor elsewhere: the scenario's other variants, as they are: median(100, 50, 10)
+    assert seconds("flocking", "cohet_self") == 60 + 34 * 50
     # a search: 3 betas x 2 seeds of 10 iterations, one after another
     assert seconds("flocking", "cohet_team", 10, trials=6) == 60 + 10 * 6 * 10
-    # Table 3: no 8-agent row, so the 4-agent rate scaled by 8 / 4; a 4-agent one is as is
-    assert seconds("navigation", "cohet_team", n_agents=8) == 60 + 34 * 40
+    # Table 3: no 8-agent row, so the 4-agent rate x (8 / 4)^2; a 4-agent one is as is
+    assert seconds("navigation", "cohet_team", n_agents=8) == 60 + 34 * 80
     assert seconds("navigation", "cohet_team", n_agents=4) == 60 + 34 * 20
     # a scenario with no row: the slowest scenario's rate (flocking: median(100, 50, 10))
-    assert seconds("reverse_transport", "ippo") == 60 + 34 * 50
+    assert seconds("simple_spread", "ippo") == 60 + 34 * 50
     assert expected_seconds([], scenario="flocking", variant="ippo", iterations=34) is None
 
 
