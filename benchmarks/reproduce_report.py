@@ -180,10 +180,27 @@ def _search_plot(path: Path, rows: list[SearchRecord], scenario: str) -> Path | 
     return path
 
 
+def _left_line(missing: Sequence, seconds: Sequence[float | None]) -> list[str]:
+    """The report's line on what is left: the pending jobs' expected seconds in all (one
+    after another, and two at a time) and the longest one; none when nothing is left."""
+    from reproduce_schedule import format_duration
+
+    if not missing:
+        return []
+    if any(s is None for s in seconds):
+        return [f"- Left: {len(missing)} jobs, not estimated yet (no run has finished)."]
+    total = sum(seconds)
+    longest = max(range(len(missing)), key=lambda i: seconds[i])
+    return [f"- Left: {len(missing)} jobs, about {format_duration(total)} of runs one after "
+            f"another, {format_duration(total / 2)} two at a time (the estimates of "
+            "`--time-limit`, `benchmarks/reproduce_schedule.py`); the longest: "
+            f"{missing[longest].key}, about {format_duration(seconds[longest])}."]
+
+
 def write_report(args: argparse.Namespace) -> Path:
     """Writes ``args.results_md`` and the figures; returns the markdown's path."""
     from reproduce import (COHET, SEARCH_CSV, SWEEP_LOG, TABLES, VARIANTS, chosen_beta,
-                           done_keys, plan)
+                           done_keys, finished_rows, job_seconds, plan)
 
     docs: Path = args.docs
     docs.mkdir(parents=True, exist_ok=True)
@@ -236,6 +253,7 @@ def write_report(args: argparse.Namespace) -> Path:
         + (f"; missing: {', '.join(j.key for j in missing[:12])}"
            + (f" and {len(missing) - 12} more" if len(missing) > 12 else "") if missing
            else "") + ".",
+        *_left_line(missing, [job_seconds(j, args, finished_rows(args)) for j in missing]),
         "- Sweeps: " + ("; ".join(f"{s['date']} at {s['commit']}: `{s['command']}`"
                                   for s in sweeps[-6:]) or "none logged") + ".",
         *(f"- Run again from scratch (`--forget`, {f['date']} at {f['commit']}): "

@@ -303,8 +303,26 @@ def test_report_intervals_and_verdicts(reproduce, tmp_path):
     self_line = next(line for line in text.splitlines() if "cohet_self - hetgppo" in line)
     assert "| 0 [" in self_line and self_line.endswith("not decidable at this budget |")
     assert "1/294 of the paper's 6e7" in text and "16 of 132" not in text
+    # 6 runs left (ippo, hetgppo, cohet_self: seeds 2, 3), each 60 s to start + 34 x 60 / 34;
+    # all as long: the longest is the first in the plan's order
+    assert ("- Left: 6 jobs, about 12m00s of runs one after another, 6m00s two at a time "
+            in text and "the longest: sampling_ippo_s2, about 2m00s." in text)
     assert "| sampling | -0.02 ± 0 [-0.02, -0.02] (n=4) |" in text  # Table 2, team added
     assert (args.docs / "figure3_sampling.png").is_file()
+
+
+def test_report_left_line_with_nothing_left_or_nothing_to_estimate_from(reproduce):
+    from types import SimpleNamespace
+
+    from reproduce_report import _left_line
+
+    jobs = [SimpleNamespace(key="a"), SimpleNamespace(key="b")]
+    assert _left_line([], []) == []
+    assert _left_line(jobs, [None, None]) == [
+        "- Left: 2 jobs, not estimated yet (no run has finished)."]
+    assert "3h00m of runs one after another, 1h30m two at a time" in _left_line(
+        jobs, [3600.0, 7200.0])[0]
+    assert _left_line(jobs, [3600.0, 7200.0])[0].endswith("the longest: b, about 2h00m.")
 
 
 def reproduce_report_text(reproduce, args) -> str:
