@@ -20,12 +20,14 @@ that tell most about the job, tried in this order:
 A job's agents are its own (Table 3) or those of its scenario's latest Table 1 row. Scaling goes by
 ``(n / n_row) ** 2`` for the variants that pass messages (their edge networks run on every
 pair of agents within the radius, up to ``n (n - 1)`` pairs) and by ``n / n_row`` for IPPO
-(one network per agent). Measured in the campaign (2026-12-20, two runs sharing the
+(one network per agent). This fallback is rough, because how many pairs lie within the
+radius depends on the scenario. Measured in the campaign (2026-12-20, two runs sharing the
 cores): reverse transport with 8 agents took 21 s per iteration with IPPO and 140-160 s
-with HetGPPO, where linear scaling from the 4-agent HetGPPO rows (28-55 s) said 55-110 s
-and quadratic 110-220 s. Quadratic errs long, so a job seldom starts that the limit then
-cuts off. ``trials`` is 1 for a run and betas x seeds for a beta search (its trials run
-one after another on one CPU), and ``wall_s`` is Tune's training seconds of the run.
+with HetGPPO; scaled by the square, flocking's 4-agent HetGPPO rows (55 s) say 220 s and
+simple spread's 3-agent ones (10-12 s) 75 s. So the first run of a kind is best started
+early in a session; once it has a row, its kind's estimates come from it. ``trials`` is 1
+for a run and betas x seeds for a beta search (its trials run one after another on one
+CPU), and ``wall_s`` is Tune's training seconds of the run.
 """
 
 from __future__ import annotations
