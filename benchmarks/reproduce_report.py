@@ -210,6 +210,7 @@ def write_report(args: argparse.Namespace) -> Path:
     jobs = plan(args)
     keys = done_keys(args)
     missing = [j for j in jobs if j.key not in keys]
+    rows = finished_rows(args)
     log = docs / SWEEP_LOG
     logged = [json.loads(line) for line in log.read_text().splitlines()] if log.is_file() else []
     sweeps = [e for e in logged if "command" in e]
@@ -253,7 +254,7 @@ def write_report(args: argparse.Namespace) -> Path:
         + (f"; missing: {', '.join(j.key for j in missing[:12])}"
            + (f" and {len(missing) - 12} more" if len(missing) > 12 else "") if missing
            else "") + ".",
-        *_left_line(missing, [job_seconds(j, args, finished_rows(args)) for j in missing]),
+        *_left_line(missing, [job_seconds(j, args, rows) for j in missing]),
         "- Sweeps: " + ("; ".join(f"{s['date']} at {s['commit']}: `{s['command']}`"
                                   for s in sweeps[-6:]) or "none logged") + ".",
         *(f"- Run again from scratch (`--forget`, {f['date']} at {f['commit']}): "
