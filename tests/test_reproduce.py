@@ -135,6 +135,16 @@ def test_a_finished_run_gets_a_row_and_is_done_from_the_csv_alone(reproduce, tmp
     assert job.key in reproduce.done_keys(args)  # no Tune folder needed from here on
 
 
+def _record_starts(reproduce, monkeypatch) -> list[str]:
+    """Makes every job a no-op subprocess that records nothing; returns the list of the keys
+    started, filled as the sweep starts them."""
+    started: list[str] = []
+    monkeypatch.setattr(reproduce, "command", lambda job, a, state: started.append(job.key)
+                        or [sys.executable, "-c", "pass"])
+    monkeypatch.setattr(reproduce, "record", lambda job, a, wall, commit: None)
+    return started
+
+
 def test_sweep_runs_pending_jobs_and_skips_done_ones(reproduce, tmp_path, monkeypatch, capsys):
     from reproduce_records import RunRecord, append_records
 
@@ -144,10 +154,7 @@ def test_sweep_runs_pending_jobs_and_skips_done_ones(reproduce, tmp_path, monkey
     done = RunRecord("sampling_ippo_s0", "table1", "sampling", "ippo", 2, "", "", "", 0, 34,
                      204000, 1.0, 2.0, NAN, NAN, NAN, 1.0, "abc")
     append_records(args.docs / "table1.csv", [done])
-    started = []
-    monkeypatch.setattr(reproduce, "command", lambda job, a, state: started.append(job.key)
-                        or [sys.executable, "-c", "pass"])
-    monkeypatch.setattr(reproduce, "record", lambda job, a, wall, commit: None)
+    started = _record_starts(reproduce, monkeypatch)
     assert reproduce.sweep(args) == []
     out = capsys.readouterr().out
     assert started == ["sampling_hetgppo_s0"]
@@ -243,10 +250,7 @@ def test_sweep_with_a_time_limit_starts_what_fits_and_stops_at_the_limit(
     append_records(args.docs / "table1.csv", [
         _row("sampling", "ippo", 34000, 3, key="sampling_ippo_s0"),
         _row("sampling", "hetgppo", 34, 3, key="sampling_hetgppo_s0")])
-    started = []
-    monkeypatch.setattr(reproduce, "command", lambda job, a, state: started.append(job.key)
-                        or [sys.executable, "-c", "pass"])
-    monkeypatch.setattr(reproduce, "record", lambda job, a, wall, commit: None)
+    started = _record_starts(reproduce, monkeypatch)
     assert reproduce.sweep(args) == []
     out = capsys.readouterr().out
     # ippo s1 (60 + 34 x 1000 s) does not fit in 10 minutes; hetgppo s1 (94 s) after it does
