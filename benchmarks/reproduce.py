@@ -11,8 +11,11 @@ What it runs, in this order per scenario (``--scenarios``, in the order given):
 2. **beta search** (``tune_experiments/beta_search.py``, a Ray Tune grid): CoHet_team and
    CoHet_self, ``intrinsic.beta_mode: percent`` over ``--search-percent`` (5 20 50) and
    ``plain`` over ``--search-plain`` (0.1 1), on seeds ``--search-seeds`` (100 101, not
-   the reported ones), ``--search-steps`` env steps per trial. The pick per scenario and
-   variant is the (beta, mode) with the best mean final agent return;
+   the reported ones), ``--search-steps`` env steps per trial. One job per (mode, beta),
+   its seeds one after another, so that a scenario as slow as reverse transport's (about
+   25 minutes a trial here) still fits a session a job at a time. The pick per scenario and
+   variant is the (beta, mode) with the best mean final agent return, once every beta has
+   its rows;
 3. **Table 1 at the searched beta**: CoHet again, same seeds, where the search picked
    another (beta, mode) than the authors'.
 
@@ -112,7 +115,8 @@ STOP_FILE = "STOP"
 
 @dataclass(frozen=True)
 class Job:
-    """One run (``table1`` / ``table3``: one seed) or one beta search (``search``)."""
+    """One run (``table1`` / ``table3``: one seed) or one beta of a beta search
+    (``search``: every search seed)."""
 
     kind: str
     key: str
@@ -136,9 +140,10 @@ class Job:
         return "resume" if storage.is_dir() and any(storage.rglob("tuner.pkl")) else "new"
 
 
-def search_key(scenario: str, variant: str, mode: str) -> str:
-    """The key of one beta search (its folder under ``<results>/search``)."""
-    return f"{scenario}_{variant}_{mode}"
+def search_key(scenario: str, variant: str, mode: str, beta: float) -> str:
+    """The key of one beta search job: one beta of one mode, on every search seed (its
+    folder under ``<results>/search``)."""
+    return f"{scenario}_{variant}_{mode}_{beta:g}"
 
 
 def _beta_text(beta: float, mode: str) -> str:
@@ -160,9 +165,10 @@ def chosen_beta(searched: list[SearchRecord], scenario: str,
     return max(scores, key=lambda k: (sum(scores[k]) / len(scores[k]), k))
 
 
-def searched_cells(searched: list[SearchRecord]) -> set[tuple[str, str, str]]:
-    """(scenario, variant, mode) of every search that has rows (done)."""
-    return {(r.scenario, r.variant, r.beta_mode) for r in searched}
+def searched_cells(searched: list[SearchRecord]) -> set[tuple[str, str, str, float]]:
+    """(scenario, variant, mode, beta) of every search job that has rows (done: a job writes
+    the rows of all its seeds at once, when every trial has finished)."""
+    return {(r.scenario, r.variant, r.beta_mode, r.beta) for r in searched}
 
 
 def plan(args: argparse.Namespace) -> list[Job]:
@@ -182,8 +188,8 @@ def plan(args: argparse.Namespace) -> list[Job]:
     iters = math.ceil(args.steps / args.batch)
     searched = read_records(args.docs / SEARCH_CSV, SearchRecord)
     done_searches = searched_cells(searched)
-    modes = [m for m, betas in (("percent", args.search_percent), ("plain", args.search_plain))
-             if betas]
+    grid = [(m, b) for m, betas in (("percent", args.search_percent),
+                                    ("plain", args.search_plain)) for b in betas]
     jobs: list[Job] = []
     for s in args.scenarios:
         for seed in range(args.seeds):  # seed-major: a cut-off campaign has even cells
@@ -194,17 +200,14 @@ def plan(args: argparse.Namespace) -> list[Job]:
                                 seed=seed, beta_source=source))
         if args.search_steps > 0:
             for v in (v for v in COHET if v in args.variants):
-                for mode, betas in (("percent", args.search_percent),
-                                    ("plain", args.search_plain)):
-                    if betas:
-                        jobs.append(Job("search", search_key(s, v, mode), s, v,
-                                        f"{folder}/{s}_{VARIANTS[v]}.yaml", tuple(common),
-                                        math.ceil(args.search_steps / args.batch),
-                                        seed=args.search_seeds[0], beta_mode=mode,
-                                        betas=tuple(betas)))
+                for mode, beta in grid:  # one job per beta: a session-sized piece
+                    jobs.append(Job("search", search_key(s, v, mode, beta), s, v,
+                                    f"{folder}/{s}_{VARIANTS[v]}.yaml", tuple(common),
+                                    math.ceil(args.search_steps / args.batch),
+                                    seed=args.search_seeds[0], beta_mode=mode, betas=(beta,)))
         for v in (v for v in COHET if v in args.variants):
-            if any((s, v, m) not in done_searches for m in modes):
-                continue  # the pick waits for every mode's search
+            if any((s, v, m, b) not in done_searches for m, b in grid):
+                continue  # the pick waits for every beta of the search
             pick = chosen_beta(searched, s, v)
             if pick is None or pick == profile_beta(f"{folder}/{s}_{VARIANTS[v]}.yaml"):
                 continue
@@ -258,9 +261,9 @@ def forget(args: argparse.Namespace, keys: list[str], why: str) -> None:
     for key in keys:
         job = jobs[key]
         if job.kind == "search":
-            cell = (job.scenario, job.variant, job.beta_mode)
+            cell = (job.scenario, job.variant, job.beta_mode, *job.betas)
             rows = remove_rows(args.docs / SEARCH_CSV, lambda r, c=cell: (
-                r["scenario"], r["variant"], r["beta_mode"]) == c)
+                r["scenario"], r["variant"], r["beta_mode"], float(r["beta"])) == c)
         else:
             rows = remove_rows(args.docs / TABLES[job.kind], lambda r, k=key: r["key"] == k)
             (args.docs / "curves" / f"{key}.csv").unlink(missing_ok=True)
@@ -366,7 +369,8 @@ def build_all(jobs: list[Job]) -> list[str]:
     for job in jobs:
         overrides = [*job.overrides, f"runner.seed={job.seed}"]
         if job.kind == "search":
-            overrides.append(f"intrinsic.beta_mode={job.beta_mode}")
+            overrides += [f"intrinsic.beta={job.betas[0]:g}",
+                          f"intrinsic.beta_mode={job.beta_mode}"]
         try:
             config = build_config(load_experiment(ROOT / job.config, overrides))
             print(f"  built {job.key}: batch {config.train_batch_size_per_learner}, "
@@ -591,6 +595,7 @@ def main() -> None:
         shutil.rmtree(args.results, ignore_errors=True)
         args.steps = args.search_steps = args.table3_steps = args.batch
         args.seeds, args.table3_seeds, args.table3_agents = 1, 1, [2]
+        args.search_percent, args.search_plain = args.search_percent[:1], args.search_plain[:1]
     if args.forget:
         forget(args, args.forget, args.why)
         return

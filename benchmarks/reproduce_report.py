@@ -343,9 +343,13 @@ def write_report(args: argparse.Namespace) -> Path:
           "| scenario | variant | mode | beta: mean agent return (trials) | pick |",
           "|---|---|---|---|---|"]
     plots = []  # after the table: an image between its rows would end it
+    grid = [(m, b) for m, betas in (("percent", args.search_percent),
+                                    ("plain", args.search_plain)) for b in betas]
     for s in args.scenarios:
         for v in COHET:
-            pick = chosen_beta(searched, s, v)
+            have = {(r.beta_mode, r.beta) for r in searched if (r.scenario, r.variant) == (s, v)}
+            missing = sum(cell not in have for cell in grid)
+            pick = chosen_beta(searched, s, v) if not missing else None
             for mode in ("percent", "plain"):
                 sel = [r for r in searched if (r.scenario, r.variant, r.beta_mode) ==
                        (s, v, mode) and r.agent_return == r.agent_return]
@@ -354,7 +358,8 @@ def write_report(args: argparse.Namespace) -> Path:
                 cells = "; ".join(
                     f"{b:g}: {statistics.mean(r.agent_return for r in sel if r.beta == b):.3g}"
                     f" ({sum(r.beta == b for r in sel)})" for b in sorted({r.beta for r in sel}))
-                mark = f"beta {pick[0]:g} {pick[1]}" if pick and pick[1] == mode else ""
+                mark = (f"beta {pick[0]:g} {pick[1]}" if pick and pick[1] == mode else
+                        f"waits for {missing} of {len(grid)} betas" if missing else "")
                 L.append(f"| {s} | {v} | {mode} | {cells} | {mark} |")
         path = _search_plot(docs / f"beta_search_{s}.png", searched, s)
         if path:

@@ -12,9 +12,12 @@ that tell most about the job, tried in this order:
 
 1. its scenario and variant with its number of agents;
 2. its scenario and variant with another number of agents (Table 3), scaled to its agents;
-3. its variant in the other scenarios, scaled to its agents;
-4. its scenario's other variants, as they are;
-5. with none of these: the slowest rate of any scenario, so a job nothing is known of
+3. its scenario's other variants of the same cost: HetGPPO, CoHet_team and CoHet_self stand
+   for each other (CoHet adds 4-5% to HetGPPO's iteration, README's speed targets), IPPO
+   only for itself; scaled to its agents;
+4. its variant in the other scenarios, scaled to its agents;
+5. its scenario's other variants, as they are;
+6. with none of these: the slowest rate of any scenario, so a job nothing is known of
    starts only when there is time for the slowest kind.
 
 A job's agents are its own (Table 3) or those of its scenario's latest Table 1 row. Scaling goes by
@@ -24,8 +27,9 @@ pair of agents within the radius, up to ``n (n - 1)`` pairs) and by ``n / n_row`
 radius depends on the scenario. Measured in the campaign (2026-12-20, two runs sharing the
 cores): reverse transport with 8 agents took 21 s per iteration with IPPO and 140-160 s
 with HetGPPO; scaled by the square, flocking's 4-agent HetGPPO rows (55 s) say 220 s and
-simple spread's 3-agent ones (10-12 s) 75 s. So the first run of a kind is best started
-early in a session; once it has a row, its kind's estimates come from it. ``trials`` is 1
+simple spread's 3-agent ones (10-12 s) 75 s. So the first message-passing run of a
+scenario is best started early in a session; once it has a row, step 3 prices the others
+of the scenario from it. ``trials`` is 1
 for a run and betas x seeds for a beta search (its trials run one after another on one
 CPU), and ``wall_s`` is Tune's training seconds of the run.
 """
@@ -105,9 +109,11 @@ def seconds_per_iteration(rows: Sequence, scenario: str, variant: str,
     if n_agents is None and table1:
         n_agents = table1[-1].n_agents
     same = [r for r in in_scenario if r.variant == variant]
+    same_cost = [r for r in in_scenario
+                 if (r.variant == NO_MESSAGES) == (variant == NO_MESSAGES)]
     elsewhere = [r for r in rows if r.variant == variant and r.scenario != scenario]
     tries = [([r for r in same if r.n_agents == n_agents], None), (same, n_agents),
-             (elsewhere if n_agents else [], n_agents),
+             (same_cost, n_agents), (elsewhere if n_agents else [], n_agents),
              ([r for r in in_scenario if r.n_agents == n_agents], None)]
     for pick, scale in tries:
         rate = _rate(pick, scale)

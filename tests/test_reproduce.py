@@ -44,16 +44,20 @@ def test_plan_the_reference_campaign(reproduce, tmp_path):
     args = _args(reproduce, tmp_path)
     jobs = reproduce.plan(args)
     kinds = [j.kind for j in jobs]
-    # per scenario 2 CoHet variants x 2 modes of search, 4 variants x 4 seeds; Table 3 6 x 2
-    assert (kinds.count("search"), kinds.count("table1"), kinds.count("table3")) == (24, 96, 12)
+    # per scenario 2 CoHet variants x 5 betas of search (3 percent, 2 plain), 4 variants x 4
+    # seeds; Table 3 6 x 2
+    assert (kinds.count("search"), kinds.count("table1"), kinds.count("table3")) == (60, 96, 12)
     assert all((ROOT / j.config).is_file() and j.config.startswith("configs/reference/")
                for j in jobs)
     run, first = jobs[0], jobs[16]
     assert [j.key for j in jobs[:5]] == ["flocking_ippo_s0", "flocking_hetgppo_s0",
                                          "flocking_cohet_team_s0", "flocking_cohet_self_s0",
                                          "flocking_ippo_s1"]  # seed by seed, then the search
-    assert (first.key, first.kind, first.betas) == ("flocking_cohet_team_percent", "search",
-                                                    (5.0, 20.0, 50.0))
+    assert [(j.key, j.kind, j.betas, j.beta_mode) for j in jobs[16:18]] == [
+        ("flocking_cohet_team_percent_5", "search", (5.0,), "percent"),
+        ("flocking_cohet_team_percent_20", "search", (20.0,), "percent")]
+    assert [j.key for j in jobs[19:21]] == ["flocking_cohet_team_plain_0.1",
+                                            "flocking_cohet_team_plain_1"]
     assert (run.iterations, run.seed) == (34, 0)  # 34 x 6000 env steps
     cmd = reproduce.command(run, args, "new")
     assert cmd[1:6] == ["-m", "rllib_cohet.cli", "train", "-f", str(ROOT / run.config)]
@@ -66,7 +70,7 @@ def test_plan_the_reference_campaign(reproduce, tmp_path):
     assert not any("minibatch" in c or "num_epochs" in c for c in cmd)  # the profile's own
     search = reproduce.command(first, args, "new")
     assert search[1].endswith("tune_experiments/beta_search.py")
-    assert search[search.index("--betas") + 1:search.index("--seeds")] == ["5", "20", "50"]
+    assert search[search.index("--betas") + 1:search.index("--seeds")] == ["5"]
     assert search[search.index("--seeds") + 1] == "2" and "runner.seed=100" in search
     assert search[-2:] == ["--set", "intrinsic.beta_mode=percent"]
     assert reproduce.command(run, args, "resume")[-3:] == ["--resume", "--num-cpus", "1"]
@@ -78,7 +82,8 @@ def test_plan_the_reference_campaign(reproduce, tmp_path):
 def test_chosen_beta_is_the_best_mean_and_adds_searched_runs(reproduce, tmp_path):
     from reproduce_records import append_records
 
-    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--table3-steps", "0")
+    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--table3-steps", "0",
+                 "--search-percent", "20", "--search-plain", "0.1", "0.01")
     rows = [_search_row(reproduce, "sampling", "cohet_team", "percent", 20.0, s, r)
             for s, r in ((100, 1.0), (101, 3.0))]  # mean 2
     rows += [_search_row(reproduce, "sampling", "cohet_team", "plain", 0.1, s, r)
@@ -100,10 +105,11 @@ def test_chosen_beta_is_the_best_mean_and_adds_searched_runs(reproduce, tmp_path
     # only cohet_team's pick differs from the authors' (20, percent): 4 more seeds
     assert [j.key for j in searched] == [f"sampling_cohet_team_b0.1plain_s{s}" for s in range(4)]
     assert searched[0].overrides[-2:] == ("intrinsic.beta=0.1", "intrinsic.beta_mode=plain")
-    # the searches with rows are done; cohet_self plain has none yet
+    # the search jobs (one per beta) with rows are done; cohet_self's plain ones have none,
+    # so cohet_self has no pick yet, although its percent 20 has rows
     pending = [j.key for j in jobs if j.key not in reproduce.done_keys(args)]
-    assert "sampling_cohet_team_percent" not in pending
-    assert "sampling_cohet_self_plain" in pending
+    assert [k for k in pending if "_plain_" in k or "_percent_" in k] == [
+        "sampling_cohet_self_plain_0.1", "sampling_cohet_self_plain_0.01"]
 
 
 def test_a_finished_run_gets_a_row_and_is_done_from_the_csv_alone(reproduce, tmp_path):
@@ -225,10 +231,17 @@ def test_a_jobs_seconds_come_from_the_latest_rows_of_its_kind(reproduce, tmp_pat
     assert seconds("joint_passage", "ippo") == 60 + 34 * 1.25  # sampling's 1-4 x 2 / 4
     # joint passage's 10 x (8 / 2)^2, flocking's 100 and 50 x (8 / 4)^2: median(160, 400, 200)
     assert seconds("reverse_transport", "hetgppo") == 60 + 34 * 200
-    # nor elsewhere: the scenario's other variants, as they are: median(100, 50, 10)
-    assert seconds("flocking", "cohet_self") == 60 + 34 * 50
-    # a search: 3 betas x 2 seeds of 10 iterations, one after another
-    assert seconds("flocking", "cohet_team", 10, trials=6) == 60 + 10 * 6 * 10
+    # none of its own: the scenario's other message passers come before the variant
+    # elsewhere: navigation's CoHet_team (20 s), not HetGPPO's median(40, 100, 50) elsewhere
+    assert seconds("navigation", "hetgppo") == 60 + 34 * 20
+    assert seconds("flocking", "cohet_self") == 60 + 34 * 50  # median(100, 50, 10)
+    # IPPO stands only for itself: not reverse transport's IPPO but CoHet_team elsewhere,
+    # flocking's 10 and navigation's 20 x (8 / 4)^2: median(40, 80)
+    assert seconds("reverse_transport", "cohet_team") == 60 + 34 * 60
+    # nor elsewhere (no CoHet_self row anywhere): the scenario's other variants, as they are
+    assert seconds("reverse_transport", "cohet_self") == 60 + 34 * 21
+    # a search job: one beta x 2 seeds of 10 iterations, one after another
+    assert seconds("flocking", "cohet_team", 10, trials=2) == 60 + 10 * 2 * 10
     # Table 3: no 8-agent row, so the 4-agent rate x (8 / 4)^2; a 4-agent one is as is
     assert seconds("navigation", "cohet_team", n_agents=8) == 60 + 34 * 80
     assert seconds("navigation", "cohet_team", n_agents=4) == 60 + 34 * 20
@@ -358,10 +371,10 @@ def test_report_keeps_the_beta_search_in_one_table_and_the_plots_after_it(reprod
     from reproduce_records import append_records
 
     args = _args(reproduce, tmp_path, "--scenarios", "sampling", "joint_passage",
-                 "--table3-steps", "0")
+                 "--table3-steps", "0", "--search-percent", "5", "20", "--search-plain")
     rows = [_search_row(reproduce, s, "cohet_team", "percent", beta, seed, ret)
             for s in ("sampling", "joint_passage") for beta, ret in ((5.0, 1.0), (20.0, 2.0))
-            for seed in (100, 101)]
+            for seed in (100, 101) if (s, beta) != ("joint_passage", 20.0)]
     append_records(args.docs / "beta_search.csv", rows)
     lines = reproduce_report_text(reproduce, args).splitlines()
     start = lines.index("| scenario | variant | mode | beta: mean agent return (trials) | pick |")
@@ -369,6 +382,9 @@ def test_report_keeps_the_beta_search_in_one_table_and_the_plots_after_it(reprod
     table = lines[start:end]
     assert [line.split(" | ")[0] for line in table[2:]] == ["| sampling", "| joint_passage"]
     assert table[2] == "| sampling | cohet_team | percent | 5: 1 (2); 20: 2 (2) | beta 20 percent |"
+    # a search with a beta still to run has no pick yet
+    assert table[3] == ("| joint_passage | cohet_team | percent | 5: 1 (2) "
+                        "| waits for 1 of 2 betas |")
     plots = [line for line in lines[end:] if line.startswith("![beta search")]
     assert [p.split("(")[0] for p in plots] == ["![beta search sampling]",
                                                  "![beta search joint_passage]"]
@@ -392,7 +408,7 @@ def test_forget_makes_done_jobs_pending_again_and_the_report_says_why(reproduce,
             "iteration,env_steps,team_return,agent_return,r_int_raw,r_int_added,dynamics_loss\n"
             "1,6000,1,1,,,\n")
         (args.results / "table1" / f"sampling_{v}_s0" / "exp").mkdir(parents=True)
-    (args.results / "search" / "sampling_cohet_team_percent").mkdir(parents=True)
+    (args.results / "search" / "sampling_cohet_team_percent_20").mkdir(parents=True)
     kept_line = (args.docs / "table1.csv").read_text().splitlines()[2]
     before = {p: p.read_bytes() for p in args.docs.rglob("*.csv")}
     for keys, message in ((["sampling_ippo_s0", "navigation_ippo_s0"],
@@ -405,7 +421,7 @@ def test_forget_makes_done_jobs_pending_again_and_the_report_says_why(reproduce,
     with pytest.raises(SystemExit):  # --forget needs a reason
         reproduce.parse_args(["--forget", "sampling_ippo_s0"])
 
-    reproduce.forget(args, ["sampling_ippo_s0", "sampling_cohet_team_percent"],
+    reproduce.forget(args, ["sampling_ippo_s0", "sampling_cohet_team_percent_20"],
                      "resumed before the fix")
     assert [r.key for r in read_records(args.docs / "table1.csv", RunRecord)] == [
         "sampling_hetgppo_s0"]
@@ -415,13 +431,13 @@ def test_forget_makes_done_jobs_pending_again_and_the_report_says_why(reproduce,
     assert not (args.docs / "curves" / "sampling_ippo_s0.csv").exists()
     assert (args.docs / "curves" / "sampling_hetgppo_s0.csv").exists()
     assert not (args.results / "table1" / "sampling_ippo_s0").exists()
-    assert not (args.results / "search" / "sampling_cohet_team_percent").exists()
+    assert not (args.results / "search" / "sampling_cohet_team_percent_20").exists()
     assert (args.results / "table1" / "sampling_hetgppo_s0").exists()
     done = reproduce.done_keys(args)
-    assert "sampling_hetgppo_s0" in done and "sampling_cohet_self_percent" in done
-    assert not {"sampling_ippo_s0", "sampling_cohet_team_percent"} & done
+    assert "sampling_hetgppo_s0" in done and "sampling_cohet_self_percent_20" in done
+    assert not {"sampling_ippo_s0", "sampling_cohet_team_percent_20"} & done
     text = reproduce_report_text(reproduce, args)
-    assert ("): sampling_ippo_s0, sampling_cohet_team_percent. Why: resumed before the fix"
+    assert ("): sampling_ippo_s0, sampling_cohet_team_percent_20. Why: resumed before the fix"
             in text)
     assert "- Sweeps: none logged." in text  # a --forget is not a sweep
 
