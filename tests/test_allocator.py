@@ -1,8 +1,10 @@
 """keep_freed_memory (rllib_cohet/allocator.py): the pages of freed large tensors are reused.
 
 Each case runs in a fresh interpreter, as glibc's settings are per process: it repeats a
-forward and backward pass whose activations are 61 MB each (15000 pages of 4 KiB) and
-counts the page faults of each pass (resource.getrusage), after the heap has settled.
+forward and backward pass whose activations are 41 MB each (10000 pages of 4 KiB; glibc maps
+anything above 32 MiB apart) and counts the page faults of each pass (resource.getrusage)
+once the heap has settled: the median of passes 9-12 (it settled within 6 passes in 5 runs
+out of 5).
 """
 
 from __future__ import annotations
@@ -13,20 +15,20 @@ import sys
 
 import pytest
 
-PAGES = 60000 * 256 * 4 // 4096  # one activation: 15000 pages
+PAGES = 40000 * 256 * 4 // 4096  # one activation: 10000 pages
 
 CHILD = """
 import resource, statistics, torch
 import rllib_cohet
 from rllib_cohet.allocator import keep_freed_memory
 torch.manual_seed(0)
-layer, x = torch.nn.Linear(256, 256), torch.randn(60000, 256)
+layer, x = torch.nn.Linear(256, 256), torch.randn(40000, 256)
 faults = []
-for _ in range(6):
+for _ in range(12):
     before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
     layer(torch.tanh(layer(x))).sum().backward()
     faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
-print(keep_freed_memory(), int(statistics.median(faults[3:])), float(layer.weight.grad.sum()))
+print(keep_freed_memory(), int(statistics.median(faults[-4:])), float(layer.weight.grad.sum()))
 """
 
 
