@@ -8,7 +8,8 @@ campaign's batch, 6000 env steps on 30 sub-envs, with ``--epochs`` instead of th
 to keep it short) in two fresh processes, glibc's defaults (``RLLIB_COHET_MALLOC=default``)
 first, then ours, one after the other. Prints per timed iteration (after one warm-up) wall,
 user and system seconds, minor page faults and peak resident memory, then ours / default of
-the median wall and CPU seconds, and whether the trained weights are the same bit for bit.
+the median wall and CPU seconds, and whether the trained weights are the same bit for bit
+(a SHA-256 of their bytes).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = """
-import json, resource, sys, time
+import hashlib, json, resource, sys, time
 import numpy as np, ray, torch
 from rllib_cohet.allocator import keep_freed_memory
 from rllib_cohet.experiment import build_config, load_experiment
@@ -45,8 +46,11 @@ for _ in range(iterations):
                  "sys": r1.ru_stime - r0.ru_stime, "faults": r1.ru_minflt - r0.ru_minflt,
                  "maxrss_gb": r1.ru_maxrss / 1e6})
 weights = algo.learner_group.get_weights()
-digest = float(sum(np.asarray(v, dtype=np.float64).sum() for m in weights.values()
-                   for v in m.values()))
+digest = hashlib.sha256()  # the raw bytes of every weight, in a fixed order
+for module in sorted(weights):
+    for name in sorted(weights[module]):
+        digest.update(np.ascontiguousarray(weights[module][name]).tobytes())
+digest = digest.hexdigest()
 print("RESULT " + json.dumps({"applied": keep_freed_memory(), "rows": rows, "digest": digest}))
 """
 

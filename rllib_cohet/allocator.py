@@ -12,8 +12,8 @@ million page faults (``benchmarks/allocator.py`` measures it).
 :func:`keep_freed_memory` tells glibc to serve every request from its heap (``M_MMAP_MAX`` 0)
 and to keep what is freed at the top of it (``M_TRIM_THRESHOLD`` 2 GiB, ``M_TOP_PAD`` 64 MiB),
 so the pages of a freed tensor are reused by the next one. The arithmetic is unchanged (bit
-for bit the same weights); the process keeps its peak heap (35-40% more resident memory
-on that iteration). Importing :mod:`rllib_cohet` calls it, so every process that runs our
+for bit the same weights); the process keeps its peak heap (40-55% more peak resident
+memory on that iteration). Importing :mod:`rllib_cohet` calls it, so every process that runs our
 modules (driver, EnvRunners, Learners, Tune trials) does. ``RLLIB_COHET_MALLOC=default`` in
 the environment leaves glibc's defaults; a C library other than glibc (macOS, musl) is left
 as it is.
