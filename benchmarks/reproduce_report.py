@@ -220,6 +220,7 @@ def write_report(args: argparse.Namespace) -> Path:
     iters = math.ceil(args.steps / args.batch)
     iters_search = math.ceil(args.search_steps / args.batch) if args.search_steps else 0
     iters3 = math.ceil(args.table3_steps / args.batch) if args.table3_steps else 0
+    episode = args.batch // args.envs  # one whole episode per sub-env per iteration
 
     L: list[str] = [
         "# Reproducing the paper: CoHet as its authors ran it", "",
@@ -300,17 +301,35 @@ def write_report(args: argparse.Namespace) -> Path:
           "*added* is the term that entered the reward (with `beta_mode: percent`, r_int "
           "scaled to at most beta % of the agent's largest |r_ext| in the episode; the "
           "paper's Table 2 is comparable to this column, the authors' code logged it), *raw* "
-          "is r_int itself (Eq. 6 or its self variant). CoHet at the authors' beta.", "",
+          "is r_int itself (Eq. 6 or its self variant). CoHet at the authors' beta. *r_ext "
+          "(HetGPPO)* is the scale the added term competes with: HetGPPO's final agent "
+          f"return over the {episode}-step episode, per agent-step (a lower bound where "
+          "episodes end early).", "",
           "| scenario | team added | self added | team raw | self raw | paper team | "
-          "paper self |", "|---|---|---|---|---|---|---|"]
+          "paper self | r_ext (HetGPPO) |", "|---|---|---|---|---|---|---|---|"]
+    dwarfed: list[str] = []
     for s in args.scenarios:
         rs = {v: groups.get((s, v), []) for v in COHET}
         if not any(rs.values()):
             continue
         cells = [_cell([r.r_int_added for r in rs[v]]) for v in COHET]
         cells += [_cell([r.r_int_raw for r in rs[v]]) for v in COHET]
+        het = [r.agent_return for r in groups.get((s, "hetgppo"), [])]
+        r_ext = float(np.mean(het)) / episode if het else math.nan
         L.append(f"| {s} | " + " | ".join(cells) + f" | {PAPER_TABLE2[s][0]} | "
-                 f"{PAPER_TABLE2[s][1]} |")
+                 f"{PAPER_TABLE2[s][1]} | {r_ext:.3g} |")
+        for v in COHET:
+            added = abs(float(np.mean([r.r_int_added for r in rs[v]]))) if rs[v] else 0.0
+            if added > abs(r_ext):  # False where r_ext is nan
+                dwarfed.append(f"{s} {v} ({added / abs(r_ext):.3g}x)")
+    if dwarfed:
+        L += ["", "Where |added| is larger than |r_ext|, the intrinsic term is the larger part "
+              "of the reward CoHet trains on at the authors' beta (|added| / |r_ext|): "
+              + ", ".join(dwarfed) + ". Here r_int enters the reward before GAE, as "
+              "Algorithm 1 says (r_total = r_ext + beta r_int); in the authors' most complete "
+              "code it was added after GAE and never reached the PPO update "
+              "(docs/reference_profile.md), so their beta was never tested at this scale. The "
+              "beta search below runs the same variants at other betas."]
 
     L += ["", "## Figure 3: learning curves (mean and 95% t band over seeds)", ""]
     for s in args.scenarios:

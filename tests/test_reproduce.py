@@ -325,6 +325,11 @@ def test_report_intervals_and_verdicts(reproduce, tmp_path):
     assert ("- Left: 6 jobs, about 12m00s of runs one after another, 6m00s two at a time "
             in text and "the longest: sampling_ippo_s2, about 2m00s." in text)
     assert "| sampling | -0.02 ± 0 [-0.02, -0.02] (n=4) |" in text  # Table 2, team added
+    # r_ext: hetgppo's mean agent return 2 over 6000 / 30 = 200 steps = 0.01 per agent-step;
+    # |added| team 0.02 and self 0.04 are 2x and 4x of it
+    table2 = next(line for line in text.splitlines() if line.startswith("| sampling | -0.02"))
+    assert table2.endswith("| 0.01 |")
+    assert "(|added| / |r_ext|): sampling cohet_team (2x), sampling cohet_self (4x)." in text
     assert (args.docs / "figure3_sampling.png").is_file()
 
 
