@@ -17,6 +17,7 @@ excludes 0 on the other side, and *not decidable at this budget* when it contain
 from __future__ import annotations
 
 import argparse
+import copy
 import datetime
 import json
 import math
@@ -198,15 +199,22 @@ def _left_line(missing: Sequence, seconds: Sequence[float | None]) -> list[str]:
 
 
 def write_report(args: argparse.Namespace) -> Path:
-    """Writes ``args.results_md`` and the figures; returns the markdown's path."""
-    from reproduce import (COHET, SEARCH_CSV, SWEEP_LOG, TABLES, VARIANTS, chosen_beta,
-                           done_keys, finished_rows, job_seconds, plan)
+    """Writes ``args.results_md`` and the figures; returns the markdown's path.
+
+    It reports every scenario of ``args.scenarios`` and every scenario the CSVs hold rows
+    of, in the default order: a sweep over some scenarios does not drop the others' results.
+    """
+    from reproduce import (COHET, SCENARIOS, SEARCH_CSV, SWEEP_LOG, TABLES, VARIANTS,
+                           chosen_beta, done_keys, finished_rows, job_seconds, plan)
 
     docs: Path = args.docs
     docs.mkdir(parents=True, exist_ok=True)
     t1 = read_records(docs / TABLES["table1"], RunRecord)
     t3 = read_records(docs / TABLES["table3"], RunRecord)
     searched = read_records(docs / SEARCH_CSV, SearchRecord)
+    held = {r.scenario for r in [*t1, *t3, *searched]}
+    args = copy.copy(args)
+    args.scenarios = [s for s in SCENARIOS if s in args.scenarios or s in held]
     jobs = plan(args)
     keys = done_keys(args)
     missing = [j for j in jobs if j.key not in keys]

@@ -347,6 +347,24 @@ def test_report_left_line_with_nothing_left_or_nothing_to_estimate_from(reproduc
     assert _left_line(jobs, [3600.0, 7200.0])[0].endswith("the longest: b, about 2h00m.")
 
 
+def test_report_of_a_sweep_over_some_scenarios_keeps_the_others_rows(reproduce, tmp_path):
+    from reproduce_records import RunRecord, append_records
+
+    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--table3-steps", "0",
+                 "--search-steps", "0")
+    append_records(args.docs / "table1.csv", [
+        RunRecord(f"{scenario}_hetgppo_s{seed}", "table1", scenario, "hetgppo", 3, "", "", "",
+                  seed, 34, 204000, v, 3 * v, NAN, NAN, NAN, 60.0, "abc")
+        for scenario in ("sampling", "flocking") for seed, v in enumerate((1.0, 3.0))])
+    text = reproduce_report_text(reproduce, args)
+    # flocking's rows are reported although this sweep ran sampling only, in the default
+    # order (flocking before sampling); navigation has no rows and is not reported
+    assert "| flocking | hetgppo |  | 2 ± 1.4 [-10.7, 14.7] (n=2) |" in text
+    assert text.index("| flocking | hetgppo |") < text.index("| sampling | hetgppo |")
+    assert "| navigation |" not in text
+    assert args.scenarios == ["sampling"]  # the caller's args are left as they were
+
+
 def reproduce_report_text(reproduce, args) -> str:
     from reproduce_report import write_report
 
