@@ -42,7 +42,8 @@ end of every sweep) writes docs/results.md and the figures from the CSVs alone.
 Stopping: SIGTERM or Ctrl-C stops the runs and exits (they resume from their checkpoints);
 ``touch <results>/STOP`` lets the running runs finish and starts no new ones (the next
 sweep removes the file). ``--time-limit 2h40m`` (for a session or a machine lent for a
-while) starts a job only when it is expected to end within the limit, the next pending one
+while) starts a job only when it is expected to end within the limit (a resume: the
+iterations after its checkpoints), the next pending one
 in the plan's order that does (``reproduce_schedule.py`` says how a job's seconds are
 estimated from the committed rows), stops whatever still runs when the limit is reached,
 and writes the report.
@@ -138,6 +139,27 @@ class Job:
         """``resume`` (Tune saved a state to continue from) or ``new``."""
         storage = self.storage(results)
         return "resume" if storage.is_dir() and any(storage.rglob("tuner.pkl")) else "new"
+
+    def trials(self, search_seeds: int) -> int:
+        """Its Tune trials, run one after another: betas x seeds (a search), else 1."""
+        return len(self.betas) * search_seeds if self.kind == "search" else 1
+
+    def iterations_saved(self, results: Path, checkpoint_freq: int) -> int:
+        """The training iterations a resume of this job does not run again: per trial (a
+        search's seeds), those up to its latest checkpoint, summed; 0 with no checkpoint.
+
+        Tune numbers a trial's checkpoint folders ``checkpoint_000000``, ``..01``, ... in the
+        order saved (the count goes on over resumes, and survives ``num_to_keep``), one every
+        ``checkpoint_freq`` iterations and one at the end: the folder of index ``k`` holds
+        iteration ``min((k + 1) * checkpoint_freq, iterations)``.
+        """
+        saved = 0
+        for trial in {c.parent for c in self.storage(results).rglob("checkpoint_*")
+                      if c.is_dir() and c.name[len("checkpoint_"):].isdigit()}:
+            k = max(int(c.name[len("checkpoint_"):]) for c in trial.glob("checkpoint_*")
+                    if c.is_dir() and c.name[len("checkpoint_"):].isdigit())
+            saved += min((k + 1) * checkpoint_freq, self.iterations)
+        return saved
 
 
 def search_key(scenario: str, variant: str, mode: str, beta: float) -> str:
@@ -390,10 +412,13 @@ def _pending(args: argparse.Namespace, skip: set[str]) -> tuple[list[Job], int]:
 
 def job_seconds(job: Job, args: argparse.Namespace, rows: list[RunRecord]) -> float | None:
     """The seconds ``job`` is expected to take, from the finished runs' ``rows``
-    (:func:`reproduce_schedule.expected_seconds`); None when no row tells."""
-    trials = len(job.betas) * len(args.search_seeds) if job.kind == "search" else 1
+    (:func:`reproduce_schedule.expected_seconds`), less the iterations its checkpoints
+    under ``--results`` hold (a resume starts from them: :meth:`Job.iterations_saved`);
+    None when no row tells."""
+    left = (job.iterations * job.trials(len(args.search_seeds))
+            - job.iterations_saved(args.results, args.checkpoint_freq))
     return expected_seconds(rows, scenario=job.scenario, variant=job.variant,
-                            iterations=job.iterations, trials=trials, n_agents=job.n_agents)
+                            iterations=max(left, 0), n_agents=job.n_agents)
 
 
 def finished_rows(args: argparse.Namespace) -> list[RunRecord]:
@@ -482,7 +507,12 @@ def sweep(args: argparse.Namespace) -> list[str]:
             what = (f"betas {' '.join(f'{b:g}' for b in job.betas)} {job.beta_mode}, "
                     f"seeds {' '.join(map(str, args.search_seeds))}"
                     if job.kind == "search" else f"seed {job.seed}")
-            print(f"  start {job.kind} {job.key} ({state}; {job.iterations} iterations; "
+            told_state = state
+            if state == "resume":
+                saved = job.iterations_saved(args.results, args.checkpoint_freq)
+                total = job.iterations * job.trials(len(args.search_seeds))
+                told_state = f"resume, {saved} of {total} iterations saved"
+            print(f"  start {job.kind} {job.key} ({told_state}; {job.iterations} iterations; "
                   f"{what})", flush=True)
             proc = subprocess.Popen(command(job, args, state), cwd=ROOT, stdout=log,
                                     stderr=subprocess.STDOUT)

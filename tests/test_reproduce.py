@@ -250,6 +250,36 @@ def test_a_jobs_seconds_come_from_the_latest_rows_of_its_kind(reproduce, tmp_pat
     assert expected_seconds([], scenario="flocking", variant="ippo", iterations=34) is None
 
 
+def test_a_resumed_jobs_seconds_leave_out_its_saved_iterations(reproduce, tmp_path):
+    """Checkpoint folder k of a trial holds iteration min((k + 1) x freq, iterations): a
+    resume runs only the rest, and the estimate counts only the rest."""
+    args = _args(reproduce, tmp_path, "--scenarios", "flocking", "--table3-steps", "0")
+    jobs = {j.key: j for j in reproduce.plan(args)}
+    run, search = jobs["flocking_hetgppo_s0"], jobs["flocking_cohet_team_percent_5"]
+    assert (run.iterations, search.iterations, search.trials(2), args.checkpoint_freq) == (
+        34, 10, 2, 5)
+    rows = [_row("flocking", "hetgppo", 34 * 10)]  # 10 s per iteration
+    assert run.iterations_saved(args.results, 5) == 0  # no folder at all
+    assert reproduce.job_seconds(run, args, rows) == 60 + 34 * 10
+
+    def checkpoints(job, trial, *indices):
+        for k in indices:
+            (job.storage(args.results) / job.key / trial / f"checkpoint_{k:06d}").mkdir(
+                parents=True)
+
+    checkpoints(run, "PPO_0", 2, 3)  # num_to_keep removed 0 and 1: the latest is at 20
+    (run.storage(args.results) / run.key / "PPO_0" / "checkpoint_tmp").mkdir()  # not Tune's
+    assert run.iterations_saved(args.results, 5) == 20
+    assert reproduce.job_seconds(run, args, rows) == 60 + 14 * 10
+    checkpoints(run, "PPO_0", 4, 5, 6)  # 6 is the one at the end: 34, not 35
+    assert reproduce.job_seconds(run, args, rows) == 60
+    # a search: seed 100's trial finished (10 of 10), seed 101's saved 5 of 10
+    checkpoints(search, "PPO_00000_seed=100", 0, 1, 2)
+    checkpoints(search, "PPO_00001_seed=101", 0)
+    assert search.iterations_saved(args.results, 5) == 15
+    assert reproduce.job_seconds(search, args, rows) == 60 + 5 * 10  # flocking hetgppo's rate
+
+
 def test_sweep_with_a_time_limit_starts_what_fits_and_stops_at_the_limit(
         reproduce, tmp_path, monkeypatch, capsys):
     import time
