@@ -7,6 +7,8 @@ estimate comes from the committed rows alone:
 
     seconds(job) = STARTUP_S + iterations(job) * trials(job) * rate
 
+(``reproduce.job_seconds`` passes a resumed job's iterations after its checkpoints)
+
 where ``rate`` is the median of ``wall_s / iterations`` over the latest :data:`RECENT` rows
 that tell most about the job, tried in this order:
 
