@@ -153,13 +153,12 @@ class Job:
         ``checkpoint_freq`` iterations and one at the end: the folder of index ``k`` holds
         iteration ``min((k + 1) * checkpoint_freq, iterations)``.
         """
-        saved = 0
-        for trial in {c.parent for c in self.storage(results).rglob("checkpoint_*")
-                      if c.is_dir() and c.name[len("checkpoint_"):].isdigit()}:
-            k = max(int(c.name[len("checkpoint_"):]) for c in trial.glob("checkpoint_*")
-                    if c.is_dir() and c.name[len("checkpoint_"):].isdigit())
-            saved += min((k + 1) * checkpoint_freq, self.iterations)
-        return saved
+        latest: dict[Path, int] = {}  # trial folder -> index of its latest checkpoint
+        for c in self.storage(results).rglob("checkpoint_*"):
+            index = c.name.removeprefix("checkpoint_")
+            if c.is_dir() and index.isdigit():
+                latest[c.parent] = max(latest.get(c.parent, 0), int(index))
+        return sum(min((k + 1) * checkpoint_freq, self.iterations) for k in latest.values())
 
 
 def search_key(scenario: str, variant: str, mode: str, beta: float) -> str:
