@@ -162,10 +162,12 @@ def test_traits_apply_to_any_scenario_whose_agents_carry_them(in_examples):
         VmasMultiAgentEnv({"scenario": "balance", "heterogeneity": "preset"})
 
 
-def test_the_readme_shows_exactly_the_example_files():
-    readme = (EXAMPLES.parent.parent / "README.md").read_text()
-    section = readme.split("## Your own task", 1)[1].split("\n## ", 1)[0]
+def test_the_docs_show_exactly_the_example_files():
+    page = (EXAMPLES.parent / "environments.md").read_text()
+    section = page.split("## Your own task", 1)[1].split("\n## ", 1)[0]
     for name, lang in (("my_scenarios.py", "python"), ("my_scenario.yaml", "yaml")):
         block = f"```{lang}\n{(EXAMPLES / name).read_text().rstrip()}\n```"
-        assert block in section, f"README's {name} differs from docs/examples/{name}"
-    assert "cd docs/examples && rllib train -f my_scenario.yaml" in section
+        assert block in section, f"docs/environments.md's {name} differs from docs/examples/{name}"
+    readme = (EXAMPLES.parent.parent / "README.md").read_text()
+    for text in (page, readme):
+        assert "cd docs/examples && rllib train -f my_scenario.yaml" in text
