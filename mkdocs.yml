@@ -5,6 +5,8 @@ docs_dir: docs
 site_dir: site
 theme:
   name: readthedocs
+extra_css:
+  - css/extra.css
 markdown_extensions:
   - toc:
       permalink: true
