@@ -8,6 +8,7 @@ Ray 2.61 ships no ``rllib`` command; this one takes the former RLlib CLI's exper
     rllib render results/sampling_team --out sampling.gif
     rllib export results/sampling_team --agent agent_0 --out agent_0.pt
     rllib plot results/sampling_team results/sampling_hetgppo --out plots
+    rllib report results.json --out report --pair cohet_team:hetgppo
 
 Every user error (bad YAML, unknown or legacy key, wrong type or value) ends with one line
 ``rllib: error: ...`` on stderr and exit code 2, before Ray starts. A run whose trials fail
@@ -32,7 +33,7 @@ def _parser(prog: str) -> argparse.ArgumentParser:
         prog=prog, description="Train and evaluate HetGPPO / CoHet on VMAS with RLlib."
     )
     sub = parser.add_subparsers(dest="command", required=True,
-                                metavar="{train,evaluate,render,export,plot}")
+                                metavar="{train,evaluate,render,export,plot,report}")
 
     train = sub.add_parser("train", help="run an experiment YAML through Ray Tune")
     train.add_argument("-f", "--file", "--config-file", dest="file", required=True,
@@ -90,6 +91,9 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                       help="one line per variant (mean +- std over its seeds), not per run")
     plot.add_argument("--x", choices=("env_steps", "iteration"), default="env_steps",
                       help="x axis (default env_steps)")
+    from rllib_cohet.evaluation.report import add_parser as add_report_parser
+
+    add_report_parser(sub)
     return parser
 
 
@@ -237,8 +241,14 @@ def _plot(args: argparse.Namespace, prog: str) -> int:
     return 0
 
 
+def _report(args: argparse.Namespace, prog: str) -> int:
+    from rllib_cohet.evaluation.report import run
+
+    return run(args, prog)
+
+
 COMMANDS = {"train": _train, "evaluate": _evaluate, "render": _render, "export": _export,
-            "plot": _plot}
+            "plot": _plot, "report": _report}
 
 
 if __name__ == "__main__":
