@@ -99,11 +99,18 @@ AGGREGATES: dict[str, Callable[[np.ndarray], float]] = {
 def _intervals(score_dict: Mapping, func: Callable, reps: int, seed: int
                ) -> tuple[dict, dict]:
     library, _ = _rliable()
-    with warnings.catch_warnings():  # arch: random_state is deprecated (rliable passes it)
-        warnings.simplefilter("ignore", FutureWarning)
-        return library.get_interval_estimates(
-            score_dict, func, reps=reps, confidence_interval_size=CONFIDENCE,
-            random_state=np.random.RandomState(seed))
+    # rliable 1.2 draws its stratified resamples from numpy's global RNG (not the
+    # random_state it hands to arch): seed that for the call, then put its state back.
+    state = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        with warnings.catch_warnings():  # arch: random_state is deprecated (rliable passes it)
+            warnings.simplefilter("ignore", FutureWarning)
+            return library.get_interval_estimates(
+                score_dict, func, reps=reps, confidence_interval_size=CONFIDENCE,
+                random_state=np.random.RandomState(seed))
+    finally:
+        np.random.set_state(state)
 
 
 def aggregate_intervals(score_dict: Mapping[str, np.ndarray], reps: int = DEFAULT_REPS,

@@ -281,13 +281,14 @@ def _normalisation(runs: Sequence[EvalRun], tasks: Sequence[str], label, metric:
                    bounds: str | os.PathLike | None) -> Normalisation:
     if bounds is not None:
         given = load_bounds(bounds)
+        names = {label(r): (r.task, f"{r.env}/{r.task}") for r in runs}
         out = {}
         for t in tasks:
-            task_only = t.split("/", 1)[-1]
-            if t not in given and task_only not in given:
+            key = next((k for k in names[t] if k in given), None)
+            if key is None:
                 raise ExperimentError(f"--bounds {bounds}: no bounds for task {t!r}; it has "
                                       f"{', '.join(sorted(given))}")
-            out[t] = given[t] if t in given else given[task_only]
+            out[t] = given[key]
         return Normalisation(out, f"normalised per task with the bounds of {Path(bounds).name}")
     values: dict[str, list[float]] = {t: [] for t in tasks}
     for r in runs:
