@@ -22,12 +22,17 @@ k really received (the senders' own embeddings :math:`z_j = \omega_j(x_j)` and e
 decoder :math:`\Omega_i`). So ``B`` = states x positions k, and the ``[B, n, A]`` inputs
 below hold, at sample ``(state, k)``, every policy i's action mean and std there.
 
+:func:`hetgppo_action_samples` builds them from a HetGPPO (or fair IPPO) MultiRLModule.
 Pure torch (no Ray).
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch
+
+from rllib_cohet.nn import StackedMLP, build_comm_graph
 
 
 def wasserstein_gaussian(mean_a: torch.Tensor, std_a: torch.Tensor, mean_b: torch.Tensor,
@@ -107,3 +112,48 @@ def system_neural_diversity(mean: torch.Tensor, std: torch.Tensor) -> torch.Tens
         return mean.new_zeros(())
     i, j = torch.triu_indices(n, n, offset=1, device=mean.device)
     return wasserstein_gaussian(mean[:, i], std[:, i], mean[:, j], std[:, j]).mean()
+
+
+def hetgppo_action_samples(module: Any, obs: torch.Tensor
+                           ) -> tuple[torch.Tensor, torch.Tensor]:
+    r"""Every agent's policy in every agent's place: the ``[B * n, n, A]`` mean and std of SND.
+
+    The swap rule of the module docstring, batched: sample ``(b, k)`` (row ``b * n + k``) is
+    state b with agent k's node features :math:`x_k`; column i is policy i there:
+    :math:`h = \psi_i(\omega_i(x_k)) + \sum_{j \in \mathcal{N}_k} \phi_i(z_j \| e_{kj})`
+    (Eq. 1 with k's real neighbourhood and the real messages :math:`z_j = \omega_j(x_j)`,
+    only the receiver's networks swapped), then :math:`\Omega_i(h)` gives the diagonal
+    Gaussian's mean and ``exp(log_std)``. Column ``i`` of row ``b * n + i`` is agent i's own
+    action distribution in the team's joint forward.
+
+    Args:
+        module: A :class:`~rllib_cohet.rl_modules.HetGPPOMultiRLModule` (or the fair IPPO's
+            subclass: no messages, so each policy sees only :math:`x_k`).
+        obs: ``[B, n, S]``: the agents' observations at B states of the team's rollouts, in
+            ``module.agent_ids`` order.
+
+    Returns:
+        ``(mean, std)``, each ``[B * n, n, A]``: the input of :func:`system_neural_diversity`.
+    """
+    ids = list(module.agent_ids)
+    n = len(ids)
+    if obs.dim() != 3 or obs.shape[1] != n:
+        raise ValueError(f"obs must be [B, n={n}, S] (agents {ids}), got {tuple(obs.shape)}")
+    trunks = [module[aid].trunk("policy") for aid in ids]
+    omega = StackedMLP.from_mlps([t.omega for t in trunks])
+    psi = StackedMLP.from_mlps([t.psi for t in trunks])
+    pi = StackedMLP.from_mlps([module[aid].pi for aid in ids])
+    b = obs.shape[0]
+    x = module.layout.features(obs, keep_velocity=module.node_velocity)  # [B, n, X]
+    x_k = x.reshape(b * n, 1, x.shape[-1]).expand(b * n, n, x.shape[-1])  # row (b, k), col i
+    h = psi(omega(x_k))  # psi_i(omega_i(x_k))
+    if trunks[0].phi is not None:
+        phi = StackedMLP.from_mlps([t.phi for t in trunks])
+        z = omega(x).reshape(b * n, -1)  # z_j = omega_j(x_j): the messages really sent
+        (src, dst), e = build_comm_graph(module.layout.position(obs),
+                                         module.layout.velocity(obs), module.comm_radius,
+                                         module.conv.edge_distance)
+        m = torch.cat([z[src], e], dim=-1)  # z_j || e_kj for every edge j -> k
+        h = h.index_add(0, dst, phi(m.unsqueeze(1).expand(-1, n, -1)))  # sum_j phi_i(...)
+    mean, log_std = pi(h).chunk(2, dim=-1)
+    return mean, log_std.exp()

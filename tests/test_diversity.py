@@ -80,3 +80,74 @@ def test_wasserstein_shape_errors():
     with pytest.raises(ValueError, match="needs"):
         wasserstein_gaussian(torch.tensor(1.0), torch.tensor(1.0), torch.tensor(1.0),
                              torch.tensor(1.0))
+
+
+# ------------------------------------------------ the swap rule on a real HetGPPO module
+
+
+@pytest.fixture(scope="module")
+def team():
+    """A HetGPPO MultiRLModule of 3 navigation agents and observations of 8 envs, agents
+    placed within 0.4 of each other (all in range of radius 0.45: every agent gets messages)."""
+    from rllib_cohet.config import build_ppo_config
+    from rllib_cohet.envs import VmasBatch, VmasConfig
+
+    config = build_ppo_config("navigation", "hetgppo", scenario_kwargs={"n_agents": 3},
+                              comm_radius=0.45, seed=0)
+    runner = config.env_runner_cls(config=config)
+    module = config.get_multi_rl_module_spec(spaces=runner.get_spaces(),
+                                             inference_only=False).build()
+    batch = VmasBatch(VmasConfig(scenario_kwargs={"n_agents": 3}), num_envs=8)
+    layout, obs = batch.layout, batch.reset(seed=0)
+    obs = obs.clone()
+    obs[..., layout.obs_dim : layout.obs_dim + 2] = torch.rand(
+        obs.shape[:2] + (2,), generator=torch.Generator().manual_seed(1)) * 0.28
+    return module, obs
+
+
+def _copy_agent(module, src, dst):
+    module[dst].load_state_dict(module[src].state_dict())
+
+
+def test_swap_rule_diagonal_is_the_team_forward(team):
+    from ray.rllib.core.columns import Columns
+
+    from rllib_cohet.diversity import hetgppo_action_samples
+
+    module, obs = team
+    with torch.no_grad():
+        mean, std = hetgppo_action_samples(module, obs)
+        out = module.forward_inference({a: {Columns.OBS: obs[:, k]}
+                                        for k, a in enumerate(module.agent_ids)})
+    b, n = obs.shape[:2]
+    assert mean.shape == std.shape == (b * n, n, 2)
+    for k, aid in enumerate(module.agent_ids):  # policy k in its own place k
+        own = out[aid][Columns.ACTION_DIST_INPUTS]
+        torch.testing.assert_close(mean[k::n, k], own[:, :2], atol=1e-6, rtol=1e-5)
+        torch.testing.assert_close(std[k::n, k].log(), own[:, 2:], atol=1e-6, rtol=1e-5)
+
+
+def test_swap_rule_identical_agents_zero_then_grows_with_a_perturbation(team):
+    from rllib_cohet.diversity import hetgppo_action_samples
+
+    module, obs = team
+    saved = {a: {k: v.clone() for k, v in module[a].state_dict().items()}
+             for a in module.agent_ids}
+    try:
+        for aid in module.agent_ids[1:]:
+            _copy_agent(module, module.agent_ids[0], aid)
+        with torch.no_grad():
+            assert system_neural_diversity(*hetgppo_action_samples(module, obs)).item() == 0.0
+            last = module["agent_1"].pi[-1]  # agent 1's output layer (Omega_1's last Linear)
+            base = last.weight.clone()
+            values = []
+            for scale in (0.01, 0.1, 1.0):
+                last.weight.copy_(base + scale * torch.ones_like(base))
+                mean, std = hetgppo_action_samples(module, obs)
+                values.append(system_neural_diversity(mean, std).item())
+                m = snd_matrix(mean, std)
+                assert m[0, 2].item() == 0.0 and m[0, 1].item() > 0.0  # only agent 1 differs
+        assert 0.0 < values[0] < values[1] < values[2], values
+    finally:
+        for a, state in saved.items():
+            module[a].load_state_dict(state)
