@@ -8,6 +8,7 @@ Ray 2.61 ships no ``rllib`` command; this one takes the former RLlib CLI's exper
     rllib render results/sampling_team --out sampling.gif
     rllib export results/sampling_team --agent agent_0 --out agent_0.pt
     rllib plot results/sampling_team results/sampling_hetgppo --out plots
+    rllib reproduce --report-only          # the paper's campaign (rllib_cohet.campaign)
 
 Every user error (bad YAML, unknown or legacy key, wrong type or value) ends with one line
 ``rllib: error: ...`` on stderr and exit code 2, before Ray starts. A run whose trials fail
@@ -32,7 +33,7 @@ def _parser(prog: str) -> argparse.ArgumentParser:
         prog=prog, description="Train and evaluate HetGPPO / CoHet on VMAS with RLlib."
     )
     sub = parser.add_subparsers(dest="command", required=True,
-                                metavar="{train,evaluate,render,export,plot}")
+                                metavar="{train,evaluate,render,export,plot,reproduce}")
 
     train = sub.add_parser("train", help="run an experiment YAML through Ray Tune")
     train.add_argument("-f", "--file", "--config-file", dest="file", required=True,
@@ -90,6 +91,8 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                       help="one line per variant (mean +- std over its seeds), not per run")
     plot.add_argument("--x", choices=("env_steps", "iteration"), default="env_steps",
                       help="x axis (default env_steps)")
+    sub.add_parser("reproduce", add_help=False, help="the paper's campaign: Table 1, the "
+                   "beta search, Table 3, docs/results.md (rllib reproduce --help)")
     return parser
 
 
@@ -101,6 +104,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     name = os.path.basename(sys.argv[0])
     prog = name if name in ("rllib", "rllib-cohet") else "rllib"
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["reproduce"]:  # its own flags: rllib_cohet.campaign.cli
+        from rllib_cohet.campaign.cli import main as reproduce
+
+        return reproduce(argv[1:], prog=f"{prog} reproduce")
     args = _parser(prog).parse_args(argv)
     try:
         code = COMMANDS[args.command](args, prog)

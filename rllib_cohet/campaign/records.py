@@ -1,6 +1,6 @@
 """The campaign's records: one CSV row per finished run, and its learning curve.
 
-``benchmarks/reproduce.py`` writes them into ``--docs`` (default ``docs/reproduce``), which
+``rllib reproduce`` writes them into ``--docs`` (default ``docs/reproduce``), which
 is committed: the rows are the results, and a run with a row is done, so a fresh checkout
 resumes the campaign where the committed rows stop (the Tune folders under ``results/``
 are not committed).
@@ -22,6 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
+from rllib_cohet.campaign.constants import SEARCH_CSV, TABLES
+from rllib_cohet.campaign.git import git_commit
+from rllib_cohet.campaign.job import Job
+from rllib_cohet.campaign.options import CampaignOptions
 from rllib_cohet.runs import (
     AGENT_RETURN,
     DYNAMICS_LOSS,
@@ -31,6 +35,7 @@ from rllib_cohet.runs import (
     ITERATION,
     TEAM_RETURN,
     Run,
+    find_runs,
 )
 
 #: curve column -> the Run metric it holds.
@@ -148,7 +153,8 @@ def remove_rows(path: Path, drop) -> int:
         return 0
     header, *lines = path.read_text().splitlines(keepends=True)
     names = next(csv.reader([header]))
-    kept = [line for line in lines if not drop(dict(zip(names, next(csv.reader([line])))))]
+    kept = [line for line in lines
+            if not drop(dict(zip(names, next(csv.reader([line])), strict=False)))]
     if len(kept) == len(lines):
         return 0
     tmp = path.with_name(path.name + ".tmp")
@@ -174,3 +180,58 @@ def read_curve(path: Path) -> dict[str, np.ndarray]:
         rows = list(csv.DictReader(f))
     return {name: np.array([float(r[name]) if r[name] else math.nan for r in rows])
             for name in CURVE_COLUMNS}
+
+
+def training_seconds(run: Run, wall_s: float) -> float:
+    """Tune's ``time_total_s`` of the run's last iteration (its training time, summed over
+    resumes), else ``wall_s`` (the subprocess's wall seconds)."""
+    total = run.metric("time_total_s")
+    total = total[total == total]
+    return float(total[-1]) if len(total) else wall_s
+
+
+def _search_rows(job: Job, runs: list[Run], commit: str) -> list[SearchRecord]:
+    rows = [SearchRecord(
+        scenario=job.scenario, variant=job.variant, beta_mode=job.beta_mode,
+        beta=float(r.cohet.get("beta", math.nan)), seed=int(r.seed or 0),
+        iterations=r.iterations, env_steps=env_steps(r), commit=commit,
+        **{k: v for k, v in final_metrics(r).items() if k != "dynamics_loss"})
+        for r in runs]
+    return sorted(rows, key=lambda r: (r.beta, r.seed))
+
+
+def _run_row(job: Job, run: Run, wall_s: float, commit: str) -> RunRecord:
+    cohet = run.cohet
+    return RunRecord(
+        key=job.key, table=job.kind, scenario=job.scenario, variant=job.variant,
+        n_agents=run.n_agents,
+        beta=f"{float(cohet['beta']):g}" if "beta" in cohet else "",
+        beta_mode=str(cohet.get("beta_mode", "")) if cohet else "",
+        beta_source=job.beta_source, seed=job.seed, iterations=run.iterations,
+        env_steps=env_steps(run), wall_s=round(training_seconds(run, wall_s), 1), commit=commit,
+        **final_metrics(run))
+
+
+def record(job: Job, options: CampaignOptions, wall_s: float,
+           commit: str | None = None) -> str | None:
+    """Writes the finished ``job``'s rows (and curves); returns why not, if it did not finish.
+
+    ``commit``: the code the run's (last) subprocess started from (default: the current one).
+    """
+    storage = job.storage(options.results)
+    try:
+        runs = find_runs([storage])
+    except FileNotFoundError as e:
+        return str(e)
+    short = [r for r in runs if r.iterations < job.iterations]
+    if short or not runs:
+        return (f"{len(short)} of {len(runs)} trial(s) stopped before {job.iterations} "
+                f"iterations (see {storage})")
+    commit = commit or git_commit()
+    if job.kind == "search":
+        append_records(options.docs / SEARCH_CSV, _search_rows(job, runs, commit))
+        return None
+    (run,) = runs
+    append_records(options.docs / TABLES[job.kind], [_run_row(job, run, wall_s, commit)])
+    write_curve(run, options.docs / "curves" / f"{job.key}.csv")
+    return None

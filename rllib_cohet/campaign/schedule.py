@@ -1,13 +1,13 @@
 """The campaign's time limit: how long a job should take, and which pending job still fits.
 
-``reproduce.py --time-limit 2h40m`` starts a job only when it is expected to end before the
+``rllib reproduce --time-limit 2h40m`` starts a job only when it is expected to end before the
 limit, so that a session that ends (and a machine that is given back with it, taking the
 Tune folders and their checkpoints along) cuts off as little training as possible. The
 estimate comes from the committed rows alone:
 
     seconds(job) = STARTUP_S + iterations(job) * trials(job) * rate
 
-(``reproduce.job_seconds`` passes a resumed job's iterations after its checkpoints)
+(:func:`job_seconds` passes a resumed job's iterations after its checkpoints)
 
 where ``rate`` is the median of ``wall_s / iterations`` over the latest :data:`RECENT` rows
 that tell most about the job, tried in this order:
@@ -41,6 +41,9 @@ from __future__ import annotations
 import re
 import statistics
 from collections.abc import Sequence
+
+from rllib_cohet.campaign.job import Job
+from rllib_cohet.campaign.options import CampaignOptions
 
 #: Seconds a job takes besides its training iterations (Ray's start, building the
 #: algorithm, the last checkpoint, the shutdown). Measured on two flocking runs of the
@@ -132,3 +135,13 @@ def expected_seconds(rows: Sequence, *, scenario: str, variant: str, iterations:
     """``STARTUP_S + iterations * trials * rate``; None when no row tells a rate."""
     rate = seconds_per_iteration(rows, scenario, variant, n_agents)
     return None if rate is None else STARTUP_S + iterations * trials * rate
+
+
+def job_seconds(job: Job, options: CampaignOptions, rows: Sequence) -> float | None:
+    """The seconds ``job`` is expected to take, from the finished runs' ``rows``
+    (:func:`expected_seconds`), less the iterations its checkpoints under ``--results`` hold
+    (a resume starts from them: :meth:`Job.iterations_saved`); None when no row tells."""
+    left = (job.iterations * job.trials(len(options.search_seeds))
+            - job.iterations_saved(options.results, options.checkpoint_freq))
+    return expected_seconds(rows, scenario=job.scenario, variant=job.variant,
+                            iterations=max(left, 0), n_agents=job.n_agents)

@@ -1,8 +1,8 @@
 """Confidence intervals over seeds: a cell's mean and the difference of two variants' means.
 
-Used by ``benchmarks/reproduce.py`` for Table 1. With n seeds x_1 .. x_n (sample mean
-x̄, sample standard deviation s, n - 1 degrees of freedom), the two-sided 95% interval of
-the mean is Student's t interval
+Used by the campaign's report (:mod:`rllib_cohet.campaign.report`) for Table 1. With n
+seeds x_1 .. x_n (sample mean x̄, sample standard deviation s, n - 1 degrees of freedom),
+the two-sided 95% interval of the mean is Student's t interval
 
     x̄ ± t_{0.975, n-1} · s / sqrt(n).
 

@@ -1,0 +1,57 @@
+"""``--forget KEY ... --why "..."``: make done jobs pending again, to run from scratch."""
+
+from __future__ import annotations
+
+import shutil
+from collections.abc import Sequence
+
+from rllib_cohet.campaign.constants import SEARCH_CSV, TABLES
+from rllib_cohet.campaign.job import Job
+from rllib_cohet.campaign.options import CampaignOptions
+from rllib_cohet.campaign.plan import done_keys, plan
+from rllib_cohet.campaign.records import remove_rows
+from rllib_cohet.campaign.sweep_log import log_entry
+from rllib_cohet.settings import ExperimentError
+
+
+def _remove(job: Job, options: CampaignOptions) -> int:
+    """Removes ``job``'s rows, curve and Tune folder; returns the rows removed."""
+    if job.kind == "search":
+        cell = (job.scenario, job.variant, job.beta_mode, *job.betas)
+        rows = remove_rows(options.docs / SEARCH_CSV, lambda r: (
+            r["scenario"], r["variant"], r["beta_mode"], float(r["beta"])) == cell)
+    else:
+        rows = remove_rows(options.docs / TABLES[job.kind], lambda r: r["key"] == job.key)
+        (options.docs / "curves" / f"{job.key}.csv").unlink(missing_ok=True)
+    shutil.rmtree(job.storage(options.results), ignore_errors=True)
+    return rows
+
+
+def forget(options: CampaignOptions, keys: Sequence[str], why: str) -> None:
+    """Makes the done jobs ``keys`` pending again, to run from scratch: removes their rows
+    (table1.csv, table3.csv; a search's trials from beta_search.csv), their curves and their
+    Tune folders, and logs the keys and ``why`` in sweep_log.jsonl (the report lists them).
+
+    A search's searched-beta Table 1 runs stay: forget them too if its new pick may differ.
+    A running sweep reads the CSVs again whenever a job ends and runs the forgotten jobs
+    then, unless it finished them itself (the next sweep does).
+
+    Raises:
+        ExperimentError: a key is not in the plan or has no row (not done: a sweep may be
+            running it); nothing was changed.
+    """
+    jobs = {j.key: j for j in plan(options)}
+    unknown = [k for k in keys if k not in jobs]
+    if unknown:
+        raise ExperimentError(f"--forget: {', '.join(unknown)}: not a job of this plan (keys look "
+                          f"like {next(iter(jobs), '?')}; give the sweep's --scenarios, "
+                          f"--seeds, --steps)")
+    done = done_keys(options)
+    not_done = [k for k in keys if k not in done]
+    if not_done:
+        raise ExperimentError(f"--forget: {', '.join(not_done)}: no row yet (not done, or a sweep "
+                          f"is running it); nothing forgotten")
+    for key in keys:
+        rows = _remove(jobs[key], options)
+        print(f"  forgot {key}: {rows} row(s), its curve and its Tune folder", flush=True)
+    log_entry(options.docs, forgot=list(keys), why=why)

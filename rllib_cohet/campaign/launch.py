@@ -1,0 +1,64 @@
+"""How a job runs: the ``rllib train`` (or beta search) subprocess, and a build-only check.
+
+Every run is one ``rllib train -f configs/<profile>/<scenario>_<variant>.yaml`` in a
+subprocess, one seed each, with ``--set`` overrides for the budget; a search job is one
+``tune_experiments/beta_search.py`` over its beta and every search seed.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from rllib_cohet.campaign.constants import ROOT
+from rllib_cohet.campaign.job import Job
+from rllib_cohet.campaign.options import CampaignOptions
+from rllib_cohet.runs import ITERATION
+
+
+def _sets(job: Job, options: CampaignOptions) -> list[str]:
+    return [x for o in (*job.overrides, f"runner.seed={job.seed}",
+                        f"checkpoint_config.checkpoint_frequency={options.checkpoint_freq}")
+            for x in ("--set", o)]
+
+
+def command(job: Job, options: CampaignOptions, state: str) -> list[str]:
+    """The subprocess that runs ``job`` (``state``: ``new`` or ``resume``)."""
+    storage = str(job.storage(options.results))
+    config = str(ROOT / job.config)
+    ray_flags = (["--ray-address", options.ray_address] if options.ray_address
+                 else ["--num-cpus", str(options.cpus_per_job)])
+    if job.kind == "search":
+        cmd = [sys.executable, str(ROOT / "tune_experiments" / "beta_search.py"),
+               "--config", config, "--betas", *(f"{b:g}" for b in job.betas),
+               "--seeds", str(len(options.search_seeds)), "--iterations", str(job.iterations),
+               "--storage-path", storage, "--name", job.key, *ray_flags,
+               *_sets(job, options), "--set", f"intrinsic.beta_mode={job.beta_mode}"]
+        return [*cmd, "--resume"] if state == "resume" else cmd
+    cmd = [sys.executable, "-m", "rllib_cohet.cli", "train", "-f", config,
+           "--storage-path", storage]
+    if state == "resume":
+        return [*cmd, "--resume", *ray_flags]
+    return [*cmd, "--stop", json.dumps({ITERATION: job.iterations}), "--num-samples", "1",
+            *ray_flags, *_sets(job, options)]
+
+
+def build_all(jobs: list[Job]) -> list[str]:
+    """Builds every job's ``PPOConfig`` in-process (validation only); returns the failures."""
+    from rllib_cohet.experiment import ExperimentError, build_config, load_experiment
+
+    failed = []
+    for job in jobs:
+        overrides = [*job.overrides, f"runner.seed={job.seed}"]
+        if job.kind == "search":
+            overrides += [f"intrinsic.beta={job.betas[0]:g}",
+                          f"intrinsic.beta_mode={job.beta_mode}"]
+        try:
+            config = build_config(load_experiment(ROOT / job.config, overrides))
+            print(f"  built {job.key}: batch {config.train_batch_size_per_learner}, "
+                  f"minibatch {config.minibatch_size}, {config.num_epochs} epochs, "
+                  f"{len(config.policies)} agents", flush=True)
+        except ExperimentError as e:
+            print(f"  FAILED {job.key}: {e}", flush=True)
+            failed.append(job.key)
+    return failed

@@ -1,0 +1,422 @@
+"""docs/results.md and its figures, written from the campaign's CSVs alone.
+
+Written at the end of every sweep and by ``rllib reproduce --report-only``. Reads
+``<docs>/table1.csv``, ``table3.csv``, ``beta_search.csv`` and ``curves/*.csv``
+(:mod:`rllib_cohet.campaign.records`); writes ``--results-md`` (docs/results.md) and, into
+``<docs>``, ``figure3_<scenario>.png`` (learning curves, mean and 95% t band over seeds),
+``figure4_joint_passage.png`` (dynamics loss and raw r_int) and
+``beta_search_<scenario>.png`` (:mod:`rllib_cohet.campaign.figures`).
+
+Statistics (:mod:`rllib_cohet.campaign.statistics`): per cell the mean, the sample std and
+Student's t 95% interval over seeds; per scenario the difference of two variants' means
+with Welch's 95% interval. A claim of the paper (the sign of a difference in its Table 1) is
+*reproduced* when our interval excludes 0 on the paper's side, *contradicted* when it
+excludes 0 on the other side, and *not decidable at this budget* when it contains 0.
+
+:func:`write_report` joins one function per section of the page, in its order.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import math
+import statistics
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from rllib_cohet.campaign.constants import COHET, SCENARIOS, SEARCH_CSV, TABLES, VARIANTS
+from rllib_cohet.campaign.figures import curve_figure, search_figure
+from rllib_cohet.campaign.job import Job
+from rllib_cohet.campaign.options import CampaignOptions
+from rllib_cohet.campaign.paper import (
+    CLAIMS,
+    FULL_ITERATION,
+    PAPER_BUDGET,
+    PAPER_TABLE1,
+    PAPER_TABLE2,
+    PAPER_TABLE3,
+)
+from rllib_cohet.campaign.plan import chosen_beta, done_keys, finished_rows, plan
+from rllib_cohet.campaign.records import RunRecord, SearchRecord, read_curve, read_records
+from rllib_cohet.campaign.schedule import format_duration, job_seconds
+from rllib_cohet.campaign.statistics import mean_interval, welch_detectable, welch_difference
+from rllib_cohet.campaign.sweep_log import read_log
+
+
+@dataclass(frozen=True)
+class _Records:
+    """What every section reads: the options (every scenario with rows) and the CSVs."""
+
+    options: CampaignOptions
+    t1: list[RunRecord]
+    t3: list[RunRecord]
+    searched: list[SearchRecord]
+    rel: Path  # --docs as the markdown links it
+
+    @property
+    def groups(self) -> dict[tuple[str, str], list[RunRecord]]:
+        """Table 1's rows per (scenario, label)."""
+        groups: dict[tuple[str, str], list[RunRecord]] = {}
+        for r in self.t1:
+            groups.setdefault((r.scenario, _label(r)), []).append(r)
+        return groups
+
+    @property
+    def episode(self) -> int:
+        """Steps of an episode: one whole episode per sub-env per iteration."""
+        return self.options.batch // self.options.envs
+
+
+def _label(r: RunRecord) -> str:
+    """``cohet_team`` at the authors' beta; ``cohet_team (beta 5 percent)`` at a searched one."""
+    if r.beta_source == "searched":
+        return f"{r.variant} (beta {r.beta} {r.beta_mode})"
+    return r.variant
+
+
+def _cell(values: Sequence[float]) -> str:
+    x = [v for v in values if v == v]
+    if not x:
+        return "n/a"
+    ci = mean_interval(x)
+    std = statistics.stdev(x) if len(x) > 1 else 0.0
+    band = f"[{ci.low:.3g}, {ci.high:.3g}]" if len(x) > 1 else "[n/a]"
+    return f"{ci.estimate:.3g} ± {std:.2g} {band} (n={len(x)})"
+
+
+def verdict(a: Sequence[float], b: Sequence[float], paper_sign: float) -> tuple[str, str]:
+    """(Welch interval text, claim verdict) for mean(a) - mean(b) against the paper's sign."""
+    a, b = [v for v in a if v == v], [v for v in b if v == v]
+    if len(a) < 2 or len(b) < 2:
+        return "n/a", "too few seeds"
+    ci = welch_difference(a, b)
+    text = f"{ci.estimate:.3g} [{ci.low:.3g}, {ci.high:.3g}]"
+    if not ci.excludes_zero:
+        return text, "not decidable at this budget"
+    return text, "reproduced" if (ci.estimate > 0) == (paper_sign > 0) else "contradicted"
+
+
+def _budget(iterations: int, batch: int) -> str:
+    steps = iterations * batch
+    return (f"{iterations} iterations x {batch:,} = {steps:,} env steps per run "
+            f"(1/{PAPER_BUDGET / steps:.0f} of the paper's 6e7)")
+
+
+def _left_line(missing: Sequence, seconds: Sequence[float | None]) -> list[str]:
+    """The report's line on what is left: the pending jobs' expected seconds in all (one
+    after another, and two at a time) and the longest one; none when nothing is left."""
+    if not missing:
+        return []
+    if any(s is None for s in seconds):
+        return [f"- Left: {len(missing)} jobs, not estimated yet (no run has finished)."]
+    total = sum(seconds)
+    longest = max(range(len(missing)), key=lambda i: seconds[i])
+    return [f"- Left: {len(missing)} jobs, about {format_duration(total)} of runs one after "
+            f"another, {format_duration(total / 2)} two at a time (the estimates of "
+            "`--time-limit`, `rllib_cohet/campaign/schedule.py`); the longest: "
+            f"{missing[longest].key}, about {format_duration(seconds[longest])}."]
+
+
+def _header(rec: _Records) -> list[str]:
+    return [
+        "# Reproducing the paper: CoHet as its authors ran it", "",
+        "Written by `rllib reproduce --report-only` from the CSVs in "
+        f"[`{rec.rel}/`]({rec.rel}/) (one row per finished run). Do not edit by hand: rerun "
+        f"it. Written {datetime.date.today().isoformat()}.", "",
+        "## The budget", "",
+        "The paper trains with a batch of 60000 env steps for 1000 iterations, and says each "
+        "of its 1000 episodes lasted at most 200 steps; Table 1's caption says \"after 2 x "
+        "10^5 environment steps\". These agree if one iteration collects one 200-step "
+        "episode in each of 300 sub-envs: 1000 x 200 = 2e5 steps along one environment's "
+        "timeline, and **1000 x 60000 = 6e7 env steps in total per run**. Every budget below "
+        "is in env steps in total and as a fraction of 6e7.", "",
+    ]
+
+
+def _budget_lines(o: CampaignOptions) -> list[str]:
+    iters_search, iters3 = o.iterations(o.search_steps), o.iterations(o.table3_steps)
+    search = _budget(iters_search, o.batch).replace("per run", "per trial")
+    return [
+        f"- Table 1 and Table 2: {_budget(o.iterations(o.steps), o.batch)}; "
+        f"seeds 0..{o.seeds - 1}.",
+        f"- Beta search: {search}; seeds {', '.join(map(str, o.search_seeds))}."
+        if iters_search else "- Beta search: off.",
+        f"- Table 3: {_budget(iters3, o.batch)}; seeds 0..{o.table3_seeds - 1}."
+        if iters3 else "- Table 3: off.",
+        f"- Profile: `configs/{'reference/' if o.profile == 'reference' else ''}` "
+        "(docs/reference_profile.md: the authors' settings, with their source). The batch is "
+        f"sized down to {o.batch} env steps on {o.envs} sub-envs (one whole 200-step "
+        "episode per sub-env per iteration, as the authors' 60000 on 300); minibatch "
+        f"{o.minibatch or 4096} and epochs {o.epochs or 'the profile values (40-45)'}, "
+        "so each env step gets the authors' epochs and gradient steps; the policy is "
+        "updated 10x as often, on 10x smaller batches.",
+        "- A *final* value is the mean of a run's last 3 iterations (here 90 episodes per "
+        "seed). Returns are extrinsic; *agent* return = team return / agents.",
+        "- Each row's `commit` is the code its (last) subprocess started from; `-dirty`: with "
+        "uncommitted changes to what a run executes (the package, configs, scripts).",
+    ]
+
+
+def _campaign_lines(rec: _Records) -> list[str]:
+    """Jobs done and missing, the time left, the sweeps and the ``--forget``s."""
+    o = rec.options
+    jobs = plan(o)
+    keys = done_keys(o)
+    missing: list[Job] = [j for j in jobs if j.key not in keys]
+    rows = finished_rows(o)
+    sweeps, forgets = read_log(o.docs)
+    more = f" and {len(missing) - 12} more" if len(missing) > 12 else ""
+    listed = f"; missing: {', '.join(j.key for j in missing[:12])}{more}" if missing else ""
+    return [
+        f"- Campaign: {len(jobs) - len(missing)} of {len(jobs)} jobs done{listed}.",
+        *_left_line(missing, [job_seconds(j, o, rows) for j in missing]),
+        "- Sweeps: " + ("; ".join(f"{s['date']} at {s['commit']}: `{s['command']}`"
+                                  for s in sweeps[-6:]) or "none logged") + ".",
+        *(f"- Run again from scratch (`--forget`, {f['date']} at {f['commit']}): "
+          f"{', '.join(f['forgot'])}. Why: {f['why']}" for f in forgets), "",
+    ]
+
+
+def _table1(rec: _Records) -> list[str]:
+    L = ["## Table 1: final agent return, mean ± std [95% t interval] (seeds)", "",
+         "| scenario | variant | beta | ours | paper |", "|---|---|---|---|---|"]
+    ordered = sorted(rec.groups.items(), key=lambda g: (
+        g[0][0], list(VARIANTS).index(g[1][0].variant), g[0][1]))
+    for s in rec.options.scenarios:
+        for (scen, label), rs in ordered:
+            if scen != s:
+                continue
+            beta = f"{rs[0].beta} {rs[0].beta_mode}" if rs[0].beta else ""
+            paper = PAPER_TABLE1[s][rs[0].variant] if rs[0].beta_source != "searched" else ""
+            L.append(f"| {s} | {label} | {beta} | {_cell([r.agent_return for r in rs])} | "
+                     f"{paper} |")
+    return L
+
+
+def _differences(rec: _Records) -> list[str]:
+    L = ["", "## Differences of means against HetGPPO (Welch 95% interval)", "",
+         "Verdict per claim: *reproduced* (our interval excludes 0 on the side of the "
+         "paper's Table 1), *contradicted* (it excludes 0 on the other side), *not "
+         "decidable at this budget* (it contains 0). The paper's claim is that both CoHet "
+         "variants beat HetGPPO in all six scenarios. *Detectable* is the smallest true "
+         "difference these seeds would find with 80% power (Welch's test at 95%, the "
+         "variances observed: (t_{0.975,ν} + t_{0.8,ν}) se): what a verdict of *not "
+         "decidable* could have missed.", "",
+         "| scenario | difference | paper | ours [95% CI] | detectable | verdict |",
+         "|---|---|---|---|---|---|"]
+    groups = rec.groups
+    for s in rec.options.scenarios:
+        by = {label: [r.agent_return for r in rs] for (scen, label), rs in groups.items()
+              if scen == s}
+        pairs = list(CLAIMS) + [(label, "hetgppo") for label in by if "(beta" in label]
+        for a, b in pairs:
+            if a not in by or b not in by:
+                continue
+            sign = PAPER_TABLE1[s][a.split(" (")[0]] - PAPER_TABLE1[s][b]
+            text, v = verdict(by[a], by[b], sign)
+            delta = welch_detectable(by[a], by[b])
+            L.append(f"| {s} | {a} - {b} | {sign:+.3g} | {text} | "
+                     f"{'n/a' if delta != delta else f'{delta:.3g}'} | {v} |")
+    return L
+
+
+def _table2(rec: _Records) -> list[str]:
+    L = ["", "## Table 2: mean intrinsic reward per agent-step (final)", "",
+         "*added* is the term that entered the reward (with `beta_mode: percent`, r_int "
+         "scaled to at most beta % of the agent's largest |r_ext| in the episode; the "
+         "paper's Table 2 is comparable to this column, the authors' code logged it), *raw* "
+         "is r_int itself (Eq. 6 or its self variant). CoHet at the authors' beta. *r_ext "
+         "(HetGPPO)* is the scale the added term competes with: HetGPPO's final agent "
+         f"return over the {rec.episode}-step episode, per agent-step (a lower bound where "
+         "episodes end early).", "",
+         "| scenario | team added | self added | team raw | self raw | paper team | "
+         "paper self | r_ext (HetGPPO) |", "|---|---|---|---|---|---|---|---|"]
+    groups, dwarfed = rec.groups, []
+    for s in rec.options.scenarios:
+        rs = {v: groups.get((s, v), []) for v in COHET}
+        if not any(rs.values()):
+            continue
+        cells = [_cell([r.r_int_added for r in rs[v]]) for v in COHET]
+        cells += [_cell([r.r_int_raw for r in rs[v]]) for v in COHET]
+        het = [r.agent_return for r in groups.get((s, "hetgppo"), [])]
+        r_ext = float(np.mean(het)) / rec.episode if het else math.nan
+        L.append(f"| {s} | " + " | ".join(cells) + f" | {PAPER_TABLE2[s][0]} | "
+                 f"{PAPER_TABLE2[s][1]} | {r_ext:.3g} |")
+        for v in COHET:
+            added = abs(float(np.mean([r.r_int_added for r in rs[v]]))) if rs[v] else 0.0
+            if added > abs(r_ext):  # False where r_ext is nan
+                dwarfed.append(f"{s} {v} ({added / abs(r_ext):.3g}x)")
+    return L + _dwarfed_note(dwarfed)
+
+
+def _dwarfed_note(dwarfed: list[str]) -> list[str]:
+    if not dwarfed:
+        return []
+    return ["", "Where |added| is larger than |r_ext|, the intrinsic term is the larger part "
+            "of the reward CoHet trains on at the authors' beta (|added| / |r_ext|): "
+            + ", ".join(dwarfed) + ". Here r_int enters the reward before GAE, as "
+            "Algorithm 1 says (r_total = r_ext + beta r_int); in the authors' most complete "
+            "code it was added after GAE and never reached the PPO update "
+            "(docs/reference_profile.md), so their beta was never tested at this scale. The "
+            "beta search below runs the same variants at other betas."]
+
+
+def _curves(docs: Path, records: list[RunRecord]) -> dict[str, list[dict]]:
+    out: dict[str, list[dict]] = {}
+    for r in records:
+        path = docs / "curves" / f"{r.key}.csv"
+        if path.is_file():
+            out.setdefault(_label(r), []).append(read_curve(path))
+    return out
+
+
+def _figures(rec: _Records) -> list[str]:
+    """Figure 3 (a PNG per scenario) and Figure 4 (joint passage)."""
+    docs = rec.options.docs
+    L = ["", "## Figure 3: learning curves (mean and 95% t band over seeds)", ""]
+    for s in rec.options.scenarios:
+        curves = _curves(docs, [r for r in rec.t1 if r.scenario == s])
+        path = curve_figure(docs / f"figure3_{s}.png",
+                            [(f"{s}: agent return", "env_steps", "agent_return", curves)])
+        if path:
+            L.append(f"![{s}]({rec.rel}/{path.name})")
+    jp = _curves(docs, [r for r in rec.t1 if r.scenario == "joint_passage"
+                        and r.variant in COHET and r.beta_source == "authors"])
+    path = curve_figure(docs / "figure4_joint_passage.png",
+                        [("joint passage: dynamics model loss", "iteration", "dynamics_loss",
+                          jp), ("joint passage: raw r_int", "iteration", "r_int_raw", jp)])
+    return L + ["", "## Figure 4: joint passage, dynamics loss and r_int", "",
+                f"![figure 4]({rec.rel}/{path.name})" if path
+                else "(no joint passage CoHet runs yet)"]
+
+
+def _table3(rec: _Records) -> list[str]:
+    o = rec.options
+    iters3 = o.iterations(o.table3_steps)
+    if not iters3:
+        return []
+    L = ["", f"## Table 3: CoHet_team on navigation, 1-16 agents "
+         f"({_budget(iters3, o.batch)})", "",
+         "| agents | agent return | raw r_int | paper |", "|---|---|---|---|"]
+    for n in o.table3_agents:
+        rs = [r for r in rec.t3 if r.n_agents == n]
+        cells = (f"{_cell([r.agent_return for r in rs])} | {_cell([r.r_int_raw for r in rs])}"
+                 if rs else "not run yet | ")
+        L.append(f"| {n} | {cells} | {PAPER_TABLE3.get(n, '')} |")
+    return L
+
+
+def _search_rows(rec: _Records, s: str, v: str) -> list[str]:
+    """The beta search table's rows of one scenario and variant (one per mode searched)."""
+    grid = rec.options.search_grid()
+    have = {(r.beta_mode, r.beta) for r in rec.searched if (r.scenario, r.variant) == (s, v)}
+    missing = sum(cell not in have for cell in grid)
+    pick = chosen_beta(rec.searched, s, v) if not missing else None
+    L = []
+    for mode in ("percent", "plain"):
+        sel = [r for r in rec.searched if (r.scenario, r.variant, r.beta_mode) ==
+               (s, v, mode) and r.agent_return == r.agent_return]
+        if not sel:
+            continue
+        cells = "; ".join(
+            f"{b:g}: {statistics.mean(r.agent_return for r in sel if r.beta == b):.3g}"
+            f" ({sum(r.beta == b for r in sel)})" for b in sorted({r.beta for r in sel}))
+        mark = (f"beta {pick[0]:g} {pick[1]}" if pick and pick[1] == mode else
+                f"waits for {missing} of {len(grid)} betas" if missing else "")
+        L.append(f"| {s} | {v} | {mode} | {cells} | {mark} |")
+    return L
+
+
+def _beta_search(rec: _Records) -> list[str]:
+    L = ["", "## Beta search", "",
+         "Mean final agent return over the search seeds per (beta, mode); the pick is the "
+         "best mean (the authors' beta is also run in Table 1 whatever the pick).", "",
+         "| scenario | variant | mode | beta: mean agent return (trials) | pick |",
+         "|---|---|---|---|---|"]
+    plots = []  # after the table: an image between its rows would end it
+    for s in rec.options.scenarios:
+        for v in COHET:
+            L += _search_rows(rec, s, v)
+        path = search_figure(rec.options.docs / f"beta_search_{s}.png", rec.searched, s)
+        if path:
+            plots.append(f"![beta search {s}]({rec.rel}/{path.name})")
+    for p in plots:
+        L += ["", p]
+    return L
+
+
+def _full_budget() -> list[str]:
+    return [
+        "", "## What a full-budget run needs", "", FULL_ITERATION, "",
+        "```bash",
+        "# one GPU machine: VMAS and the learner on CUDA, the authors' batch, 1000 iterations",
+        "OMP_NUM_THREADS=1 rllib reproduce --steps 60000000 --batch 60000 --envs 300 \\",
+        "    --search-steps 6000000 --table3-steps 60000000 --jobs 1 \\",
+        "    --set environment.device=cuda --set runner.num_gpus_per_learner=1",
+        "# a Ray cluster (tune_experiments/cluster/*.yaml, which install this checkout in",
+        "# ~/rllib-cohet on every node): on the head, all runs at once",
+        "ray exec tune_experiments/cluster/aws.yaml 'cd ~/rllib-cohet && OMP_NUM_THREADS=1 \\",
+        "    rllib reproduce --ray-address auto --steps 60000000 --batch 60000 \\",
+        "    --envs 300 --jobs 32' --tmux",
+        "# or as a Ray job from this checkout, through the dashboard's SSH tunnel",
+        "ray job submit --working-dir . -- rllib reproduce --ray-address auto \\",
+        "    --steps 60000000 --batch 60000 --envs 300 --jobs 32",
+        "```", "",
+        "The CUDA flags have not run on a GPU in this project (no GPU machine was lent); "
+        "`python benchmarks/gpu_check.py` is the first thing to run on one.", "",
+    ]
+
+
+def _project_profile(results_md: Path) -> list[str]:
+    return [
+        "## The project profile (earlier sweep, not the authors' settings)", "",
+        "The sweep of 2026-12-13 ran `configs/` (the project's own settings: beta 0.05 "
+        "plain, L2 error, shared critic, heterogeneity presets, lr 3e-4) at 48,000 env "
+        "steps per run (1/1250 of 6e7), 3 seeds, with RLlib's MLP as IPPO. Its tables, "
+        "figures and discussion: [results_project_profile.md](results_project_profile.md).",
+        "", *_project_table(results_md.parent / "results_project_profile.md")]
+
+
+def _project_table(path: Path) -> list[str]:
+    """The headline table of the project-profile sweep (between its markers)."""
+    if not path.is_file():
+        return []
+    text = path.read_text()
+    begin, end = "<!-- headline:begin -->", "<!-- headline:end -->"
+    if begin not in text or end not in text:
+        return []
+    return text.split(begin, 1)[1].split(end, 1)[0].strip().splitlines()
+
+
+def _records(options: CampaignOptions) -> _Records:
+    """The CSVs, and the options widened to every scenario they hold rows of."""
+    docs = options.docs
+    t1 = read_records(docs / TABLES["table1"], RunRecord)
+    t3 = read_records(docs / TABLES["table3"], RunRecord)
+    searched = read_records(docs / SEARCH_CSV, SearchRecord)
+    held = {r.scenario for r in [*t1, *t3, *searched]}
+    wide = dataclasses.replace(options, scenarios=tuple(
+        s for s in SCENARIOS if s in options.scenarios or s in held))
+    parent = options.results_md.parent
+    rel = docs.relative_to(parent) if docs.is_relative_to(parent) else docs
+    return _Records(wide, t1, t3, searched, rel)
+
+
+def write_report(options: CampaignOptions) -> Path:
+    """Writes ``options.results_md`` and the figures; returns the markdown's path.
+
+    It reports every scenario of ``options.scenarios`` and every scenario the CSVs hold rows
+    of, in the default order: a sweep over some scenarios does not drop the others' results.
+    """
+    options.docs.mkdir(parents=True, exist_ok=True)
+    rec = _records(options)
+    lines = [*_header(rec), *_budget_lines(rec.options), *_campaign_lines(rec),
+             *_table1(rec), *_differences(rec), *_table2(rec), *_figures(rec),
+             *_table3(rec), *_beta_search(rec), *_full_budget(),
+             *_project_profile(options.results_md)]
+    options.results_md.write_text("\n".join(lines) + "\n")
+    return options.results_md
