@@ -1,48 +1,65 @@
-"""benchmarks/reproduce.py: the campaign's plan, its resumable records and the report."""
+"""rllib_cohet.campaign (``rllib reproduce``): the plan, its resumable records, the sweep,
+the report and the commits of the records."""
 
 from __future__ import annotations
 
-import importlib.util
 import math
 import shutil
+import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 from trial_files import write_trial
 
+from rllib_cohet.campaign import sweep as sweep_module
+from rllib_cohet.campaign.cli import parse_args
+from rllib_cohet.campaign.forget import forget
+from rllib_cohet.campaign.git import commit_records, git_commit
+from rllib_cohet.campaign.launch import command
+from rllib_cohet.campaign.plan import chosen_beta, done_keys, plan, profile_beta
+from rllib_cohet.campaign.records import (
+    RunRecord,
+    SearchRecord,
+    append_records,
+    read_curve,
+    read_records,
+    record,
+    training_seconds,
+)
+from rllib_cohet.campaign.report import _left_line, verdict, write_report
+from rllib_cohet.campaign.schedule import (
+    RECENT,
+    STARTUP_S,
+    agents_scale,
+    expected_seconds,
+    format_duration,
+    job_seconds,
+    parse_duration,
+)
+from rllib_cohet.campaign.sweep import sweep
+from rllib_cohet.settings import ExperimentError
+
 ROOT = Path(__file__).resolve().parent.parent
 NAN = math.nan
 
 
-@pytest.fixture(scope="module")
-def reproduce():
-    sys.path.insert(0, str(ROOT / "benchmarks"))
-    spec = importlib.util.spec_from_file_location("reproduce", ROOT / "benchmarks" /
-                                                  "reproduce.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["reproduce"] = module
-    spec.loader.exec_module(module)
-    return module
+def _args(tmp_path: Path, *extra: str):
+    """The campaign's options of these flags, with its folders under ``tmp_path``."""
+    return parse_args(["--results", str(tmp_path / "res"), "--docs", str(tmp_path / "docs"),
+                       "--results-md", str(tmp_path / "results.md"), *extra])[0]
 
 
-def _args(reproduce, tmp_path: Path, *extra: str):
-    return reproduce.parse_args(["--results", str(tmp_path / "res"), "--docs",
-                                 str(tmp_path / "docs"), "--results-md",
-                                 str(tmp_path / "results.md"), *extra])
-
-
-def _search_row(reproduce, scenario, variant, mode, beta, seed, agent_return):
-    from reproduce_records import SearchRecord
-
+def _search_row(scenario, variant, mode, beta, seed, agent_return):
     return SearchRecord(scenario, variant, mode, beta, seed, 10, 60000, agent_return,
                         2 * agent_return, -0.1, -0.01, "abc")
 
 
-def test_plan_the_reference_campaign(reproduce, tmp_path):
-    args = _args(reproduce, tmp_path)
-    jobs = reproduce.plan(args)
+def test_plan_the_reference_campaign(tmp_path):
+    args = _args(tmp_path)
+    jobs = plan(args)
     kinds = [j.kind for j in jobs]
     # per scenario 2 CoHet variants x 5 betas of search (3 percent, 2 plain), 4 variants x 4
     # seeds; Table 3 6 x 2
@@ -59,7 +76,7 @@ def test_plan_the_reference_campaign(reproduce, tmp_path):
     assert [j.key for j in jobs[19:21]] == ["flocking_cohet_team_plain_0.1",
                                             "flocking_cohet_team_plain_1"]
     assert (run.iterations, run.seed) == (34, 0)  # 34 x 6000 env steps
-    cmd = reproduce.command(run, args, "new")
+    cmd = command(run, args, "new")
     assert cmd[1:6] == ["-m", "rllib_cohet.cli", "train", "-f", str(ROOT / run.config)]
     assert cmd[cmd.index("--stop") + 1] == '{"training_iteration": 34}'
     assert cmd[cmd.index("--num-samples") + 1] == "1"
@@ -68,65 +85,61 @@ def test_plan_the_reference_campaign(reproduce, tmp_path):
                     "checkpoint_config.checkpoint_frequency=5"):
         assert setting in cmd
     assert not any("minibatch" in c or "num_epochs" in c for c in cmd)  # the profile's own
-    search = reproduce.command(first, args, "new")
+    search = command(first, args, "new")
     assert search[1].endswith("tune_experiments/beta_search.py")
     assert search[search.index("--betas") + 1:search.index("--seeds")] == ["5"]
     assert search[search.index("--seeds") + 1] == "2" and "runner.seed=100" in search
     assert search[-2:] == ["--set", "intrinsic.beta_mode=percent"]
-    assert reproduce.command(run, args, "resume")[-3:] == ["--resume", "--num-cpus", "1"]
+    assert command(run, args, "resume")[-3:] == ["--resume", "--num-cpus", "1"]
     t3 = [j for j in jobs if j.kind == "table3"]
     assert t3[-1].overrides[-1] == "environment.scenario_kwargs.n_agents=16"
     assert t3[-1].key == "navigation_cohet_team_n16_s1"
 
 
-def test_chosen_beta_is_the_best_mean_and_adds_searched_runs(reproduce, tmp_path):
-    from reproduce_records import append_records
-
-    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--table3-steps", "0",
+def test_chosen_beta_is_the_best_mean_and_adds_searched_runs(tmp_path):
+    args = _args(tmp_path, "--scenarios", "sampling", "--table3-steps", "0",
                  "--search-percent", "20", "--search-plain", "0.1", "0.01")
-    rows = [_search_row(reproduce, "sampling", "cohet_team", "percent", 20.0, s, r)
+    rows = [_search_row("sampling", "cohet_team", "percent", 20.0, s, r)
             for s, r in ((100, 1.0), (101, 3.0))]  # mean 2
-    rows += [_search_row(reproduce, "sampling", "cohet_team", "plain", 0.1, s, r)
+    rows += [_search_row("sampling", "cohet_team", "plain", 0.1, s, r)
              for s, r in ((100, 2.0), (101, 2.5))]  # mean 2.25: the pick
-    rows += [_search_row(reproduce, "sampling", "cohet_team", "plain", 0.01, 100, NAN)]
-    rows += [_search_row(reproduce, "sampling", "cohet_self", "percent", 20.0, 100, 9.0)]
-    assert reproduce.chosen_beta(rows, "sampling", "cohet_team") == (0.1, "plain")
-    assert reproduce.chosen_beta(rows, "sampling", "cohet_self") == (20.0, "percent")
-    assert reproduce.chosen_beta(rows, "navigation", "cohet_team") is None
+    rows += [_search_row("sampling", "cohet_team", "plain", 0.01, 100, NAN)]
+    rows += [_search_row("sampling", "cohet_self", "percent", 20.0, 100, 9.0)]
+    assert chosen_beta(rows, "sampling", "cohet_team") == (0.1, "plain")
+    assert chosen_beta(rows, "sampling", "cohet_self") == (20.0, "percent")
+    assert chosen_beta(rows, "navigation", "cohet_team") is None
     # the authors' beta comes from the profile's file: reverse transport's is 100, plain
-    assert reproduce.profile_beta("configs/reference/sampling_team.yaml") == (20.0, "percent")
-    assert reproduce.profile_beta("configs/reference/reverse_transport_self.yaml") == (
+    assert profile_beta("configs/reference/sampling_team.yaml") == (20.0, "percent")
+    assert profile_beta("configs/reference/reverse_transport_self.yaml") == (
         100.0, "plain")
     append_records(args.docs / "beta_search.csv", rows[:2])  # percent only: no pick yet
-    assert not [j for j in reproduce.plan(args) if j.beta_source == "searched"]
+    assert not [j for j in plan(args) if j.beta_source == "searched"]
     append_records(args.docs / "beta_search.csv", rows[2:])
-    jobs = reproduce.plan(args)
+    jobs = plan(args)
     searched = [j for j in jobs if j.beta_source == "searched"]
     # only cohet_team's pick differs from the authors' (20, percent): 4 more seeds
     assert [j.key for j in searched] == [f"sampling_cohet_team_b0.1plain_s{s}" for s in range(4)]
     assert searched[0].overrides[-2:] == ("intrinsic.beta=0.1", "intrinsic.beta_mode=plain")
     # the search jobs (one per beta) with rows are done; cohet_self's plain ones have none,
     # so cohet_self has no pick yet, although its percent 20 has rows
-    pending = [j.key for j in jobs if j.key not in reproduce.done_keys(args)]
+    pending = [j.key for j in jobs if j.key not in done_keys(args)]
     assert [k for k in pending if "_plain_" in k or "_percent_" in k] == [
         "sampling_cohet_self_plain_0.1", "sampling_cohet_self_plain_0.01"]
 
 
-def test_a_finished_run_gets_a_row_and_is_done_from_the_csv_alone(reproduce, tmp_path):
-    from reproduce_records import RunRecord, read_curve, read_records
-
-    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--steps", "12000",
+def test_a_finished_run_gets_a_row_and_is_done_from_the_csv_alone(tmp_path):
+    args = _args(tmp_path, "--scenarios", "sampling", "--steps", "12000",
                  "--search-steps", "0", "--table3-steps", "0")
-    job = next(j for j in reproduce.plan(args) if j.key == "sampling_cohet_team_s1")
+    job = next(j for j in plan(args) if j.key == "sampling_cohet_team_s1")
     assert job.iterations == 2 and job.state(args.results) == "new"
     trial = job.storage(args.results) / "exp" / "t0"
     write_trial(trial, "cohet_team", 1, [NAN], ([-0.5], [-0.3]))
-    assert "stopped before 2 iterations" in reproduce.record(job, args, 10.0)
+    assert "stopped before 2 iterations" in record(job, args, 10.0)
     (job.storage(args.results) / "exp" / "tuner.pkl").write_bytes(b"")
     assert job.state(args.results) == "resume"
     shutil.rmtree(trial)  # ... and after --resume it has finished
     write_trial(trial, "cohet_team", 1, [NAN, 8.0], ([-0.5, -0.2], [-0.3, -0.4]))
-    assert reproduce.record(job, args, 12.5, commit="abc1234") is None
+    assert record(job, args, 12.5, commit="abc1234") is None
     (row,) = read_records(args.docs / "table1.csv", RunRecord)
     assert (row.key, row.seed, row.iterations, row.env_steps) == (job.key, 1, 2, 12000)
     assert row.commit == "abc1234"  # the code the run started from, not the one at its end
@@ -138,59 +151,53 @@ def test_a_finished_run_gets_a_row_and_is_done_from_the_csv_alone(reproduce, tmp
                                                                       "authors", 12.5)
     curve = read_curve(args.docs / "curves" / f"{job.key}.csv")
     assert list(curve["env_steps"]) == [6000, 12000] and math.isnan(curve["team_return"][0])
-    assert job.key in reproduce.done_keys(args)  # no Tune folder needed from here on
+    assert job.key in done_keys(args)  # no Tune folder needed from here on
 
 
-def _record_starts(reproduce, monkeypatch) -> list[str]:
+def _record_starts(monkeypatch) -> list[str]:
     """Makes every job a no-op subprocess that records nothing; returns the list of the keys
     started, filled as the sweep starts them."""
     started: list[str] = []
-    monkeypatch.setattr(reproduce, "command", lambda job, a, state: started.append(job.key)
+    monkeypatch.setattr(sweep_module, "command", lambda job, a, state: started.append(job.key)
                         or [sys.executable, "-c", "pass"])
-    monkeypatch.setattr(reproduce, "record", lambda job, a, wall, commit: None)
+    monkeypatch.setattr(sweep_module, "record", lambda job, a, wall, commit: None)
     return started
 
 
-def test_sweep_runs_pending_jobs_and_skips_done_ones(reproduce, tmp_path, monkeypatch, capsys):
-    from reproduce_records import RunRecord, append_records
-
-    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--variants", "ippo",
+def test_sweep_runs_pending_jobs_and_skips_done_ones(tmp_path, monkeypatch, capsys):
+    args = _args(tmp_path, "--scenarios", "sampling", "--variants", "ippo",
                  "hetgppo", "--seeds", "1", "--search-steps", "0", "--table3-steps", "0",
                  "--jobs", "2", "--poll-s", "0.05")
     done = RunRecord("sampling_ippo_s0", "table1", "sampling", "ippo", 2, "", "", "", 0, 34,
                      204000, 1.0, 2.0, NAN, NAN, NAN, 1.0, "abc")
     append_records(args.docs / "table1.csv", [done])
-    started = _record_starts(reproduce, monkeypatch)
-    assert reproduce.sweep(args) == []
+    started = _record_starts(monkeypatch)
+    assert sweep(args) == []
     out = capsys.readouterr().out
     assert started == ["sampling_hetgppo_s0"]
     assert "1 of 2 jobs already done" in out and "jobs 2/2 done, ETA 0s" in out
     # a STOP file: the job started goes on, no new one starts; the next sweep removes it
     (args.results / "STOP").write_text("")
-    monkeypatch.setattr(reproduce, "command", lambda job, a, state: started.append(job.key)
+    monkeypatch.setattr(sweep_module, "command", lambda job, a, state: started.append(job.key)
                         or (args.results / "STOP").write_text("") or [sys.executable, "-c", "pass"])
-    args.docs, args.jobs, started[:] = tmp_path / "docs_stop", 1, []
-    assert reproduce.sweep(args) == []
+    args, started[:] = replace(args, docs=tmp_path / "docs_stop", jobs=1), []
+    assert sweep(args) == []
     assert started == ["sampling_ippo_s0"] and (args.results / "STOP").exists()
     assert "STOP exists: no new jobs" in capsys.readouterr().out
-    monkeypatch.setattr(reproduce, "record", lambda job, a, wall, commit: "it broke")
-    monkeypatch.setattr(reproduce, "command", lambda job, a, state: [sys.executable, "-c", "pass"])
-    args.jobs = 2
-    args.docs = tmp_path / "other_docs"
-    assert sorted(reproduce.sweep(args)) == ["sampling_hetgppo_s0", "sampling_ippo_s0"]
+    monkeypatch.setattr(sweep_module, "record", lambda job, a, wall, commit: "it broke")
+    monkeypatch.setattr(sweep_module, "command",
+                        lambda job, a, state: [sys.executable, "-c", "pass"])
+    args = replace(args, jobs=2, docs=tmp_path / "other_docs")
+    assert sorted(sweep(args)) == ["sampling_hetgppo_s0", "sampling_ippo_s0"]
     assert "sampling_ippo_s0: FAILED (it broke)" in capsys.readouterr().out
 
 
 def _row(scenario, variant, wall_s, n_agents=4, key="k", table="table1"):
-    from reproduce_records import RunRecord
-
     return RunRecord(key, table, scenario, variant, n_agents, "", "", "", 0, 34, 204000, 1.0,
                      2.0, NAN, NAN, NAN, wall_s, "abc")
 
 
-def test_time_limit_parses_durations_and_names_a_bad_one(reproduce, tmp_path):
-    from reproduce_schedule import format_duration, parse_duration
-
+def test_time_limit_parses_durations_and_names_a_bad_one(tmp_path):
     assert [parse_duration(t) for t in ("2h40m", "95m", "1.5h", "3600", "90s", "1h0m30s")] == [
         9600, 5700, 5400, 3600, 90, 3630]
     for bad in ("2 hours", "", "0m", "h", "40m2h"):
@@ -198,16 +205,14 @@ def test_time_limit_parses_durations_and_names_a_bad_one(reproduce, tmp_path):
             parse_duration(bad)
     assert [format_duration(x) for x in (45, 750, 3900, 34060)] == [
         "45s", "12m30s", "1h05m", "9h27m"]
-    assert _args(reproduce, tmp_path, "--time-limit", "2h40m").time_limit == 9600
+    assert _args(tmp_path, "--time-limit", "2h40m").time_limit == 9600
     with pytest.raises(SystemExit):
-        _args(reproduce, tmp_path, "--time-limit", "soon")
+        _args(tmp_path, "--time-limit", "soon")
 
 
-def test_a_jobs_seconds_come_from_the_latest_rows_of_its_kind(reproduce, tmp_path):
+def test_a_jobs_seconds_come_from_the_latest_rows_of_its_kind(tmp_path):
     """STARTUP_S + iterations x trials x the median seconds per iteration (see
-    reproduce_schedule), numbers by hand; every row has 34 iterations."""
-    from reproduce_schedule import RECENT, STARTUP_S, agents_scale, expected_seconds
-
+    rllib_cohet.campaign.schedule), numbers by hand; every row has 34 iterations."""
     assert (STARTUP_S, RECENT) == (60.0, 4)
     rows = [_row("reverse_transport", "ippo", 34 * 21, n_agents=8),  # 21 s per iteration
             _row("joint_passage", "hetgppo", 340, n_agents=2),  # 10
@@ -250,17 +255,17 @@ def test_a_jobs_seconds_come_from_the_latest_rows_of_its_kind(reproduce, tmp_pat
     assert expected_seconds([], scenario="flocking", variant="ippo", iterations=34) is None
 
 
-def test_a_resumed_jobs_seconds_leave_out_its_saved_iterations(reproduce, tmp_path):
+def test_a_resumed_jobs_seconds_leave_out_its_saved_iterations(tmp_path):
     """Checkpoint folder k of a trial holds iteration min((k + 1) x freq, iterations): a
     resume runs only the rest, and the estimate counts only the rest."""
-    args = _args(reproduce, tmp_path, "--scenarios", "flocking", "--table3-steps", "0")
-    jobs = {j.key: j for j in reproduce.plan(args)}
+    args = _args(tmp_path, "--scenarios", "flocking", "--table3-steps", "0")
+    jobs = {j.key: j for j in plan(args)}
     run, search = jobs["flocking_hetgppo_s0"], jobs["flocking_cohet_team_percent_5"]
     assert (run.iterations, search.iterations, search.trials(2), args.checkpoint_freq) == (
         34, 10, 2, 5)
     rows = [_row("flocking", "hetgppo", 34 * 10)]  # 10 s per iteration
     assert run.iterations_saved(args.results, 5) == 0  # no folder at all
-    assert reproduce.job_seconds(run, args, rows) == 60 + 34 * 10
+    assert job_seconds(run, args, rows) == 60 + 34 * 10
 
     def checkpoints(job, trial, *indices):
         for k in indices:
@@ -270,53 +275,50 @@ def test_a_resumed_jobs_seconds_leave_out_its_saved_iterations(reproduce, tmp_pa
     checkpoints(run, "PPO_0", 2, 3)  # num_to_keep removed 0 and 1: the latest is at 20
     (run.storage(args.results) / run.key / "PPO_0" / "checkpoint_tmp").mkdir()  # not Tune's
     assert run.iterations_saved(args.results, 5) == 20
-    assert reproduce.job_seconds(run, args, rows) == 60 + 14 * 10
+    assert job_seconds(run, args, rows) == 60 + 14 * 10
     checkpoints(run, "PPO_0", 4, 5, 6)  # 6 is the one at the end: 34, not 35
-    assert reproduce.job_seconds(run, args, rows) == 60
+    assert job_seconds(run, args, rows) == 60
     # a search: seed 100's trial finished (10 of 10), seed 101's saved 5 of 10
     checkpoints(search, "PPO_00000_seed=100", 0, 1, 2)
     checkpoints(search, "PPO_00001_seed=101", 0)
     assert search.iterations_saved(args.results, 5) == 15
-    assert reproduce.job_seconds(search, args, rows) == 60 + 5 * 10  # flocking hetgppo's rate
+    assert job_seconds(search, args, rows) == 60 + 5 * 10  # flocking hetgppo's rate
 
 
 def test_sweep_with_a_time_limit_starts_what_fits_and_stops_at_the_limit(
-        reproduce, tmp_path, monkeypatch, capsys):
+        tmp_path, monkeypatch, capsys):
     import time
 
-    from reproduce_records import append_records
-
-    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--variants", "ippo",
+    args = _args(tmp_path, "--scenarios", "sampling", "--variants", "ippo",
                  "hetgppo", "--seeds", "2", "--search-steps", "0", "--table3-steps", "0",
                  "--jobs", "2", "--poll-s", "0.05", "--time-limit", "10m")
     # seed 0 done: ippo at 1000 s per iteration, hetgppo at 1 s
     append_records(args.docs / "table1.csv", [
         _row("sampling", "ippo", 34000, 3, key="sampling_ippo_s0"),
         _row("sampling", "hetgppo", 34, 3, key="sampling_hetgppo_s0")])
-    started = _record_starts(reproduce, monkeypatch)
-    assert reproduce.sweep(args) == []
+    started = _record_starts(monkeypatch)
+    assert sweep(args) == []
     out = capsys.readouterr().out
     # ippo s1 (60 + 34 x 1000 s) does not fit in 10 minutes; hetgppo s1 (94 s) after it does
     assert started == ["sampling_hetgppo_s1"]
     assert "sampling_ippo_s1: about 9h27m, 10m00s left: not started" in out
     assert "1 pending job(s), none expected to end within the time limit: ending" in out
     # nothing is known (no rows): jobs start; at the limit the running ones are stopped
-    args.docs, args.jobs, args.time_limit, started[:] = tmp_path / "empty", 1, 1.0, []
-    monkeypatch.setattr(reproduce, "command", lambda job, a, state: started.append(job.key)
+    args = replace(args, docs=tmp_path / "empty", jobs=1, time_limit=1.0)
+    started[:] = []
+    monkeypatch.setattr(sweep_module, "command", lambda job, a, state: started.append(job.key)
                         or [sys.executable, "-c", "import time; time.sleep(120)"])
     recorded = []
-    monkeypatch.setattr(reproduce, "record", lambda job, a, wall, commit: recorded.append(1))
+    monkeypatch.setattr(sweep_module, "record", lambda job, a, wall, commit: recorded.append(1))
     begin = time.monotonic()
-    assert reproduce.sweep(args) == []
+    assert sweep(args) == []
     assert time.monotonic() - begin < 60  # not the 120 s the run would take
     assert started == ["sampling_ippo_s0"] and recorded == []
     assert "time limit reached: stopping 1 run(s)" in capsys.readouterr().out
 
 
-def test_report_intervals_and_verdicts(reproduce, tmp_path):
-    from reproduce_records import RunRecord, append_records
-
-    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--table3-steps", "0",
+def test_report_intervals_and_verdicts(tmp_path):
+    args = _args(tmp_path, "--scenarios", "sampling", "--table3-steps", "0",
                  "--search-steps", "0")
 
     def row(variant, seed, agent_return, r_int=NAN):
@@ -337,7 +339,7 @@ def test_report_intervals_and_verdicts(reproduce, tmp_path):
         (args.docs / "curves" / f"sampling_hetgppo_s{seed}.csv").write_text(
             "iteration,env_steps,team_return,agent_return,r_int_raw,r_int_added,dynamics_loss\n"
             f"1,6000,,,,,\n2,12000,{3 * seed},{seed},,,\n")
-    text = reproduce_report_text(reproduce, args)
+    text = _report_text(args)
     # hetgppo: mean 2, s = 1.414, t_{.975,1} = 12.706 -> 2 +- 12.706 (-10.7, 14.7)
     assert "| sampling | hetgppo |  | 2 ± 1.4 [-10.7, 14.7] (n=2) | 17.81 |" in text
     # team - hetgppo = 9: s^2/n = (2/3)/4 + 2/2 = 1.1667, se = 1.0801,
@@ -363,10 +365,8 @@ def test_report_intervals_and_verdicts(reproduce, tmp_path):
     assert (args.docs / "figure3_sampling.png").is_file()
 
 
-def test_report_left_line_with_nothing_left_or_nothing_to_estimate_from(reproduce):
+def test_report_left_line_with_nothing_left_or_nothing_to_estimate_from():
     from types import SimpleNamespace
-
-    from reproduce_report import _left_line
 
     jobs = [SimpleNamespace(key="a"), SimpleNamespace(key="b")]
     assert _left_line([], []) == []
@@ -377,33 +377,27 @@ def test_report_left_line_with_nothing_left_or_nothing_to_estimate_from(reproduc
     assert _left_line(jobs, [3600.0, 7200.0])[0].endswith("the longest: b, about 2h00m.")
 
 
-def test_report_of_a_sweep_over_some_scenarios_keeps_the_others_rows(reproduce, tmp_path):
-    from reproduce_records import RunRecord, append_records
-
-    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--table3-steps", "0",
+def test_report_of_a_sweep_over_some_scenarios_keeps_the_others_rows(tmp_path):
+    args = _args(tmp_path, "--scenarios", "sampling", "--table3-steps", "0",
                  "--search-steps", "0")
     append_records(args.docs / "table1.csv", [
         RunRecord(f"{scenario}_hetgppo_s{seed}", "table1", scenario, "hetgppo", 3, "", "", "",
                   seed, 34, 204000, v, 3 * v, NAN, NAN, NAN, 60.0, "abc")
         for scenario in ("sampling", "flocking") for seed, v in enumerate((1.0, 3.0))])
-    text = reproduce_report_text(reproduce, args)
+    text = _report_text(args)
     # flocking's rows are reported although this sweep ran sampling only, in the default
     # order (flocking before sampling); navigation has no rows and is not reported
     assert "| flocking | hetgppo |  | 2 ± 1.4 [-10.7, 14.7] (n=2) |" in text
     assert text.index("| flocking | hetgppo |") < text.index("| sampling | hetgppo |")
     assert "| navigation |" not in text
-    assert args.scenarios == ["sampling"]  # the caller's args are left as they were
+    assert args.scenarios == ("sampling",)  # the caller's options are left as they were
 
 
-def reproduce_report_text(reproduce, args) -> str:
-    from reproduce_report import write_report
-
+def _report_text(args) -> str:
     return write_report(args).read_text()
 
 
-def test_verdict_reads_the_interval_against_the_papers_sign(reproduce):
-    from reproduce_report import verdict
-
+def test_verdict_reads_the_interval_against_the_papers_sign():
     above, below = [10.0, 11.0, 12.0, 11.0], [1.0, 2.0, 1.5, 1.0]
     assert verdict(above, below, +1.0)[1] == "reproduced"
     assert verdict(above, below, -1.0)[1] == "contradicted"
@@ -411,25 +405,23 @@ def test_verdict_reads_the_interval_against_the_papers_sign(reproduce):
     assert verdict([1.0], [2.0, 3.0], +1.0) == ("n/a", "too few seeds")
 
 
-def test_training_seconds_come_from_tune_over_resumes(reproduce):
+def test_training_seconds_come_from_tune_over_resumes():
     from rllib_cohet.runs import Run
 
     run = Run(Path("t"), "e", "sampling", "ippo", 0, 2,
               {"time_total_s": np.array([10.0, 21.5, NAN])})
-    assert reproduce.training_seconds(run, 3.0) == 21.5  # the last iteration that has one
-    assert reproduce.training_seconds(Run(Path("t"), "e", "s", "ippo", 0, 2, {}), 3.0) == 3.0
+    assert training_seconds(run, 3.0) == 21.5  # the last iteration that has one
+    assert training_seconds(Run(Path("t"), "e", "s", "ippo", 0, 2, {}), 3.0) == 3.0
 
 
-def test_report_keeps_the_beta_search_in_one_table_and_the_plots_after_it(reproduce, tmp_path):
-    from reproduce_records import append_records
-
-    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "joint_passage",
+def test_report_keeps_the_beta_search_in_one_table_and_the_plots_after_it(tmp_path):
+    args = _args(tmp_path, "--scenarios", "sampling", "joint_passage",
                  "--table3-steps", "0", "--search-percent", "5", "20", "--search-plain")
-    rows = [_search_row(reproduce, s, "cohet_team", "percent", beta, seed, ret)
+    rows = [_search_row(s, "cohet_team", "percent", beta, seed, ret)
             for s in ("sampling", "joint_passage") for beta, ret in ((5.0, 1.0), (20.0, 2.0))
             for seed in (100, 101) if (s, beta) != ("joint_passage", 20.0)]
     append_records(args.docs / "beta_search.csv", rows)
-    lines = reproduce_report_text(reproduce, args).splitlines()
+    lines = _report_text(args).splitlines()
     start = lines.index("| scenario | variant | mode | beta: mean agent return (trials) | pick |")
     end = lines.index("", start)  # a Markdown table ends at its first non-row line
     table = lines[start:end]
@@ -444,16 +436,14 @@ def test_report_keeps_the_beta_search_in_one_table_and_the_plots_after_it(reprod
     assert plots[1].endswith("/beta_search_joint_passage.png)")
 
 
-def test_forget_makes_done_jobs_pending_again_and_the_report_says_why(reproduce, tmp_path):
-    from reproduce_records import RunRecord, append_records, read_records
-
-    args = _args(reproduce, tmp_path, "--scenarios", "sampling", "--table3-steps", "0")
+def test_forget_makes_done_jobs_pending_again_and_the_report_says_why(tmp_path):
+    args = _args(tmp_path, "--scenarios", "sampling", "--table3-steps", "0")
     runs = [RunRecord(f"sampling_{v}_s0", "table1", "sampling", v, 3, "", "", "", 0, 34,
                       204000, r, 3 * r, NAN, NAN, NAN, 60.0, "abc")
             for v, r in (("ippo", 1.0 / 3), ("hetgppo", 2.0))]
     append_records(args.docs / "table1.csv", runs)
     append_records(args.docs / "beta_search.csv", [
-        _search_row(reproduce, "sampling", v, "percent", 20.0, 100, 1.0)
+        _search_row("sampling", v, "percent", 20.0, 100, 1.0)
         for v in ("cohet_team", "cohet_self", "cohet_team")])
     (args.docs / "curves").mkdir()
     for v in ("ippo", "hetgppo"):
@@ -468,13 +458,13 @@ def test_forget_makes_done_jobs_pending_again_and_the_report_says_why(reproduce,
                            "navigation_ippo_s0: not a job of this plan"),
                           (["sampling_ippo_s0", "sampling_ippo_s1"],
                            "sampling_ippo_s1: no row yet")):
-        with pytest.raises(SystemExit, match=message):
-            reproduce.forget(args, keys, "test")
+        with pytest.raises(ExperimentError, match=message):
+            forget(args, keys, "test")
         assert {p: p.read_bytes() for p in args.docs.rglob("*.csv")} == before  # unchanged
     with pytest.raises(SystemExit):  # --forget needs a reason
-        reproduce.parse_args(["--forget", "sampling_ippo_s0"])
+        parse_args(["--forget", "sampling_ippo_s0"])
 
-    reproduce.forget(args, ["sampling_ippo_s0", "sampling_cohet_team_percent_20"],
+    forget(args, ["sampling_ippo_s0", "sampling_cohet_team_percent_20"],
                      "resumed before the fix")
     assert [r.key for r in read_records(args.docs / "table1.csv", RunRecord)] == [
         "sampling_hetgppo_s0"]
@@ -486,34 +476,30 @@ def test_forget_makes_done_jobs_pending_again_and_the_report_says_why(reproduce,
     assert not (args.results / "table1" / "sampling_ippo_s0").exists()
     assert not (args.results / "search" / "sampling_cohet_team_percent_20").exists()
     assert (args.results / "table1" / "sampling_hetgppo_s0").exists()
-    done = reproduce.done_keys(args)
+    done = done_keys(args)
     assert "sampling_hetgppo_s0" in done and "sampling_cohet_self_percent_20" in done
     assert not {"sampling_ippo_s0", "sampling_cohet_team_percent_20"} & done
-    text = reproduce_report_text(reproduce, args)
+    text = _report_text(args)
     assert ("): sampling_ippo_s0, sampling_cohet_team_percent_20. Why: resumed before the fix"
             in text)
     assert "- Sweeps: none logged." in text  # a --forget is not a sweep
 
 
-def test_report_table3_lists_every_agent_count_with_the_papers_number(reproduce, tmp_path):
-    from reproduce_records import RunRecord, append_records
-
-    args = _args(reproduce, tmp_path, "--scenarios", "navigation", "--search-steps", "0",
+def test_report_table3_lists_every_agent_count_with_the_papers_number(tmp_path):
+    args = _args(tmp_path, "--scenarios", "navigation", "--search-steps", "0",
                  "--table3-agents", "2", "16")
     append_records(args.docs / "table3.csv", [
         RunRecord(f"navigation_cohet_team_n2_s{s}", "table3", "navigation", "cohet_team", 2,
                   "20", "percent", "authors", s, 34, 204000, r, 2 * r, -0.01, -0.001, NAN,
                   60.0, "abc") for s, r in ((0, 1.0), (1, 2.0))])
-    lines = reproduce_report_text(reproduce, args).splitlines()
+    lines = _report_text(args).splitlines()
     # n=2: mean 1.5, s 0.7071, t_{.975,1} 12.706 -> 1.5 +- 6.35
     assert ("| 2 | 1.5 ± 0.71 [-4.85, 7.85] (n=2) | -0.01 ± 0 [-0.01, -0.01] (n=2) | 1.6803 |"
             in lines)
     assert "| 16 | not run yet |  | 2.967 |" in lines
 
 
-def test_the_commit_is_dirty_only_when_what_a_run_executes_changed(reproduce, tmp_path):
-    import subprocess
-
+def test_the_commit_is_dirty_only_when_what_a_run_executes_changed(tmp_path):
     def git(*a):
         subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *a], cwd=tmp_path,
                        check=True, capture_output=True)
@@ -524,13 +510,83 @@ def test_the_commit_is_dirty_only_when_what_a_run_executes_changed(reproduce, tm
     git("init", "-q")
     git("add", "-A")
     git("commit", "-q", "-m", "c")
-    clean = reproduce._git_commit(tmp_path)
+    clean = git_commit(tmp_path)
     assert len(clean) >= 7 and not clean.endswith("-dirty")
     (tmp_path / "README.md").write_text("2\n")
     (tmp_path / "docs/reproduce/t.csv").write_text("2\n")
     (tmp_path / "rllib_cohet/new.py").write_text("untracked\n")
-    assert reproduce._git_commit(tmp_path) == clean  # docs, README, untracked files
+    assert git_commit(tmp_path) == clean  # docs, README, untracked files
     for name in ("configs/a.yaml", "rllib_cohet/x.py"):
         (tmp_path / name).write_text("2\n")
-        assert reproduce._git_commit(tmp_path) == clean + "-dirty"
+        assert git_commit(tmp_path) == clean + "-dirty"
         git("checkout", "--", name)
+
+
+def _git(repo: Path, *a: str) -> str:
+    return subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *a], cwd=repo,
+                          check=True, capture_output=True, text=True).stdout
+
+
+def test_commit_records_commits_the_records_when_a_job_ends_and_when_the_sweep_stops(
+        tmp_path, monkeypatch, capsys):
+    repo = tmp_path / "repo"
+    (repo / "docs").mkdir(parents=True)
+    (repo / "README.md").write_text("1\n")
+    _git(repo, "init", "-q")
+    _git(repo, "add", "-A")
+    _git(repo, "commit", "-q", "-m", "start")
+    (repo / "other.txt").write_text("staged, not the campaign's\n")
+    _git(repo, "add", "other.txt")
+    flags = ["--results", str(tmp_path / "res"), "--docs", str(repo / "docs" / "reproduce"),
+             "--results-md", str(repo / "docs" / "results.md"), "--commit-records",
+             "--scenarios", "sampling", "--variants", "ippo", "--seeds", "1",
+             "--search-steps", "0", "--table3-steps", "0", "--poll-s", "0.05"]
+    options = parse_args(flags)[0]
+    assert commit_records([options.docs], "nothing yet") is None  # no records: no commit
+
+    def finish(job, a, wall, commit):  # the run's row, as record() writes it
+        append_records(a.docs / "table1.csv", [RunRecord(
+            job.key, "table1", "sampling", "ippo", 3, "", "", "", 0, 34, 204000, 1.0, 3.0,
+            NAN, NAN, NAN, wall, "abc")])
+
+    monkeypatch.setattr(sweep_module, "command", lambda job, a, state: [sys.executable, "-c",
+                                                                        "pass"])
+    monkeypatch.setattr(sweep_module, "record", finish)
+    assert sweep(options) == []
+    assert _git(repo, "log", "-1", "--format=%s") == "campaign: sampling_ippo_s0 done (1 of 1 " \
+                                                    "jobs)\n"
+    assert _git(repo, "show", "--name-only", "--format=", "HEAD").split() == [
+        "docs/reproduce/table1.csv"]
+    assert _git(repo, "status", "--porcelain").splitlines() == ["A  other.txt"]  # left staged
+    # a sweep with nothing left stops at once: the report and the sweep log are committed
+    with pytest.MonkeyPatch.context() as mp:
+        mp.chdir(repo)
+        from rllib_cohet.cli import main
+
+        assert main(["reproduce", *flags]) == 0
+    assert _git(repo, "log", "-1", "--format=%s") == (
+        "campaign: sweep stopped, 1 of 1 jobs done; results.md regenerated\n")
+    assert sorted(_git(repo, "show", "--name-only", "--format=", "HEAD").split()) == [
+        "docs/reproduce/sweep_log.jsonl", "docs/results.md"]
+    assert "- Campaign: 1 of 1 jobs done." in (repo / "docs" / "results.md").read_text()
+    assert "committed " in capsys.readouterr().out
+
+
+def test_rllib_reproduce_report_only_and_its_user_errors(tmp_path, capsys):
+    from rllib_cohet.cli import main
+
+    flags = ["--results", str(tmp_path / "res"), "--docs", str(tmp_path / "docs"),
+             "--results-md", str(tmp_path / "results.md"), "--scenarios", "sampling"]
+    assert main(["reproduce", "--report-only", *flags]) == 0
+    text = (tmp_path / "results.md").read_text()
+    assert text.startswith("# Reproducing the paper")
+    assert "- Campaign: 0 of 38 jobs done" in text  # 16 runs, 10 searches, 12 Table 3
+    assert "Written by `rllib reproduce --report-only`" in text
+    assert not (tmp_path / "res").exists()  # a report runs nothing
+    capsys.readouterr()
+    assert main(["reproduce", "--forget", "sampling_ippo_s0", "--why", "x", *flags]) == 2
+    assert capsys.readouterr().err.startswith(
+        "rllib reproduce: error: --forget: sampling_ippo_s0: no row yet")
+    with pytest.raises(SystemExit) as e:
+        main(["reproduce", "--batch", "100", "--envs", "30"])
+    assert e.value.code == 2

@@ -1,4 +1,4 @@
-"""Confidence intervals of rllib_cohet.confidence, against numbers worked out by hand.
+"""Confidence intervals of rllib_cohet.campaign.statistics, against numbers worked out by hand.
 
 t quantiles from a printed table: t_{0.975, 3} = 3.182446, t_{0.975, 2} = 4.302653,
 t_{0.8, 2} = 1.060660.
@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from rllib_cohet.confidence import (
+from rllib_cohet.campaign.statistics import (
     Interval,
     mean_interval,
     welch_detectable,

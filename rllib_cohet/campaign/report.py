@@ -139,12 +139,12 @@ def _header(rec: _Records) -> list[str]:
 
 def _budget_lines(o: CampaignOptions) -> list[str]:
     iters_search, iters3 = o.iterations(o.search_steps), o.iterations(o.table3_steps)
-    search = _budget(iters_search, o.batch).replace("per run", "per trial")
+    search = (_budget(iters_search, o.batch).replace("per run", "per trial") + "; seeds "
+              + ", ".join(map(str, o.search_seeds)) + ".") if iters_search else "off."
     return [
         f"- Table 1 and Table 2: {_budget(o.iterations(o.steps), o.batch)}; "
         f"seeds 0..{o.seeds - 1}.",
-        f"- Beta search: {search}; seeds {', '.join(map(str, o.search_seeds))}."
-        if iters_search else "- Beta search: off.",
+        f"- Beta search: {search}",
         f"- Table 3: {_budget(iters3, o.batch)}; seeds 0..{o.table3_seeds - 1}."
         if iters3 else "- Table 3: off.",
         f"- Profile: `configs/{'reference/' if o.profile == 'reference' else ''}` "
