@@ -82,8 +82,8 @@ def navigation_algo(variant: str, setting: dict[str, Any]) -> Any:
 
     Also builds through the older ``build_ppo_config`` signature, from before the settings
     redesign (``--compare-with`` a checkout such as 8f2d7be, the code the training-speed
-    issue measured: settings passed as dicts). The other benchmarks that time or count
-    this setting (``op_census.py``, ``math_replay.py``, ``arithmetic_floor.py``) build here.
+    issue measured: settings passed as dicts). The one-off investigations that timed or
+    counted this setting built here too (docs/performance_history.md).
     """
     from rllib_cohet.config import build_ppo_config
 

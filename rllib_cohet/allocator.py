@@ -7,7 +7,7 @@ is zeroed by the kernel) on first touch. A HetGPPO update allocates and frees te
 hundreds of MB per layer and minibatch (reverse transport: 4096 samples x 8 agents x 7
 neighbours x 256 features is 235 MB), so on a reverse-transport iteration the process spent a
 third of its CPU time in the kernel: 10.2 s of system time against 21.8 s of user time, 3.1
-million page faults (``benchmarks/allocator.py`` measures it).
+million page faults (the former ``benchmarks/allocator.py``, docs/performance_history.md).
 
 :func:`keep_freed_memory` tells glibc to serve every request from its heap (``M_MMAP_MAX`` 0)
 and to keep what is freed at the top of it (``M_TRIM_THRESHOLD`` 2 GiB, ``M_TOP_PAD`` 64 MiB),

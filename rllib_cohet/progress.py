@@ -4,7 +4,7 @@ The ETA is tqdm's average-rate estimate: ``elapsed * (N - i) / i``. For ``rllib 
 budget comes from the Tune stop criteria (:func:`budgets`): an iteration count, an env-step
 count, an episode count or a time limit each give one; a return target gives none (no one
 knows when it will be reached). Tune stops a trial at the first criterion met, so the line
-shows every budget and the earliest ETA. For sweeps (``benchmarks/reproduce.py``, the beta
+shows every budget and the earliest ETA. For sweeps (``rllib reproduce``, the beta
 search) :class:`RunsProgress` counts finished runs against the total.
 """
 
