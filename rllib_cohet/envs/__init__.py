@@ -1,10 +1,21 @@
-"""VMAS for RLlib: scenarios, heterogeneity, the MultiAgentEnv adapter, the batched EnvRunner."""
+"""VMAS for RLlib: scenarios, heterogeneity, the MultiAgentEnv adapter, the batched EnvRunner.
+
+The RLlib classes (:class:`VmasEnvRunner`, :class:`VmasMultiAgentEnv`) are imported lazily
+(PEP 562), so :class:`VmasBatch` and the other Ray-free parts import on a machine without Ray
+(the GPU check's Ray-free tier).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
 
 from rllib_cohet.envs.obs_layout import ObsLayout
 from rllib_cohet.envs.scenarios import SCENARIOS
 from rllib_cohet.envs.vmas_batch import DEFAULT_MAX_STEPS, VmasBatch, VmasConfig
-from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
-from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
+
+if TYPE_CHECKING:
+    from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
+    from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
 
 __all__ = [
     "DEFAULT_MAX_STEPS",
@@ -15,3 +26,16 @@ __all__ = [
     "VmasEnvRunner",
     "VmasMultiAgentEnv",
 ]
+
+_LAZY = {
+    "VmasEnvRunner": "rllib_cohet.envs.vmas_env_runner",
+    "VmasMultiAgentEnv": "rllib_cohet.envs.vmas_multi_agent_env",
+}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

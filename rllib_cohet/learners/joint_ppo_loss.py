@@ -41,8 +41,8 @@ from ray.rllib.core.learner.learner import ENTROPY_KEY, POLICY_LOSS_KEY, VF_LOSS
 from ray.rllib.core.rl_module.apis import SelfSupervisedLossAPI
 from ray.rllib.evaluation.postprocessing import Postprocessing
 from ray.rllib.utils.annotations import override
-from ray.rllib.utils.numpy import SMALL_NUMBER
 
+from rllib_cohet.learners.joint_ppo_terms import joint_ppo_terms
 from rllib_cohet.learners.per_update_metrics import PerUpdateMetricsMixin
 from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule
 
@@ -106,67 +106,45 @@ class JointPPOLossMixin(PerUpdateMetricsMixin):
         def stacked(column: str, source: dict[str, Any] = batch) -> torch.Tensor:
             return torch.stack([source[mid][column] for mid in group])  # [n, B, ...]
 
-        mask = batch[group[0]].get(Columns.LOSS_MASK)
-        if mask is not None:
-            num_valid = torch.sum(mask)
-            # The valid rows once per minibatch: each boolean index x[:, mask] would find
-            # them again (a nonzero and a host sync per mean); index_select takes the same
-            # entries in the same order, so each mean is the same number.
-            valid = mask.nonzero().squeeze(1)
-
-            def mean(x: torch.Tensor) -> torch.Tensor:  # [n, B] -> [n]
-                return torch.sum(x.index_select(1, valid), dim=1) / num_valid
-        else:
-
-            def mean(x: torch.Tensor) -> torch.Tensor:
-                return torch.mean(x, dim=1)
-
-        curr = TorchDiagGaussian.from_logits(stacked(Columns.ACTION_DIST_INPUTS, fwd_out))
-        prev = TorchDiagGaussian.from_logits(stacked(Columns.ACTION_DIST_INPUTS))
-        ratio = torch.exp(curr.logp(stacked(Columns.ACTIONS)) - stacked(Columns.ACTION_LOGP))
-        mean_kl = mean(prev.kl(curr)) if config.use_kl_loss else None
-        entropy = curr.entropy()
-        advantages = stacked(Postprocessing.ADVANTAGES)
-        surrogate = torch.min(
-            advantages * ratio,
-            advantages * torch.clamp(ratio, 1 - config.clip_param, 1 + config.clip_param),
-        )
         values = torch.stack([  # V_i: each agent's own value head on its h_i
             self.module[mid].unwrapped().compute_values(
                 batch[mid], embeddings=fwd_out[mid].get(Columns.EMBEDDINGS))
             for mid in group
         ])
-        targets = stacked(Postprocessing.VALUE_TARGETS)
-        vf_loss = torch.pow(values - targets, 2.0)
-        vf_clipped = torch.clamp(vf_loss, 0, config.vf_clip_param)
-        # RLlib's explained_variance(targets_i, V_i) for every agent (row-wise variances)
-        explained = torch.maximum(
-            1 - torch.var(targets - values, dim=1) / (torch.var(targets, dim=1) + SMALL_NUMBER),
-            torch.tensor(-1.0, device=values.device))
         entropy_coeff = torch.tensor(
             [float(self.entropy_coeff_schedulers_per_module[mid].get_current_value())
-             for mid in group], device=ratio.device,
+             for mid in group], device=values.device,
         )[:, None]
-        total = mean(-surrogate + config.vf_loss_coeff * vf_clipped - entropy_coeff * entropy)
-        if config.use_kl_loss:
-            total = total + torch.stack(
-                [self.curr_kl_coeffs_per_module[mid] for mid in group]) * mean_kl
-        policy_loss, mean_entropy = -mean(surrogate), mean(entropy)
-        mean_vf, mean_vf_unclipped = mean(vf_clipped), mean(vf_loss)
-        zero = torch.tensor(0.0, device=ratio.device)
+        terms = joint_ppo_terms(
+            curr_logits=stacked(Columns.ACTION_DIST_INPUTS, fwd_out),
+            prev_logits=stacked(Columns.ACTION_DIST_INPUTS),
+            actions=stacked(Columns.ACTIONS),
+            action_logp=stacked(Columns.ACTION_LOGP),
+            advantages=stacked(Postprocessing.ADVANTAGES),
+            values=values,
+            value_targets=stacked(Postprocessing.VALUE_TARGETS),
+            loss_mask=batch[group[0]].get(Columns.LOSS_MASK),
+            clip_param=config.clip_param,
+            vf_clip_param=config.vf_clip_param,
+            vf_loss_coeff=config.vf_loss_coeff,
+            entropy_coeff=entropy_coeff,
+            kl_coeff=(torch.stack([self.curr_kl_coeffs_per_module[mid] for mid in group])
+                      if config.use_kl_loss else None),
+        )
+        zero = torch.tensor(0.0, device=values.device)
         # Per agent, by one unbind per metric (views, as indexing each agent would give)
         per_agent = {
-            POLICY_LOSS_KEY: policy_loss.unbind(0),
-            VF_LOSS_KEY: mean_vf.unbind(0),
-            LEARNER_RESULTS_VF_LOSS_UNCLIPPED_KEY: mean_vf_unclipped.unbind(0),
-            LEARNER_RESULTS_VF_EXPLAINED_VAR_KEY: explained.unbind(0),
-            ENTROPY_KEY: mean_entropy.unbind(0),
-            LEARNER_RESULTS_KL_KEY: (mean_kl.unbind(0) if config.use_kl_loss
+            POLICY_LOSS_KEY: terms.policy_loss.unbind(0),
+            VF_LOSS_KEY: terms.vf_loss.unbind(0),
+            LEARNER_RESULTS_VF_LOSS_UNCLIPPED_KEY: terms.vf_loss_unclipped.unbind(0),
+            LEARNER_RESULTS_VF_EXPLAINED_VAR_KEY: terms.vf_explained_var.unbind(0),
+            ENTROPY_KEY: terms.entropy.unbind(0),
+            LEARNER_RESULTS_KL_KEY: (terms.mean_kl.unbind(0) if config.use_kl_loss
                                      else (zero,) * len(group)),
         }
         for k, mid in enumerate(group):
             # RLlib's log_dict(stats, key=mid, window=1), logged once per update
             for name, values in per_agent.items():
                 self.log_last_value((mid, name), values[k])
-        return dict(zip(group, total.unbind(0), strict=True))
+        return dict(zip(group, terms.total.unbind(0), strict=True))
 

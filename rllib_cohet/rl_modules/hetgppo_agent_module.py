@@ -19,10 +19,9 @@ neighbour in range (``h_i = psi_i(z_i)``).
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any
 
 import torch
-from torch import nn
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.apis import InferenceOnlyAPI, ValueFunctionAPI
 from ray.rllib.core.rl_module.torch import TorchRLModule
@@ -30,7 +29,8 @@ from ray.rllib.models.torch.torch_distributions import TorchDiagGaussian
 from ray.rllib.utils.annotations import override
 
 from rllib_cohet.envs.obs_layout import ObsLayout
-from rllib_cohet.nn import ACTIVATIONS, edge_dim, make_mlp
+from rllib_cohet.nn import ACTIVATIONS, make_mlp
+from rllib_cohet.nn.joint_trunk import Trunk, make_trunk
 
 #: model_config defaults (our choice; the paper gives no sizes). One hidden layer of 128 per
 #: MLP keeps a 45-epoch iteration within budget on 2 cores; the reference code used 2x128
@@ -75,14 +75,6 @@ def check_model_config(model_config: dict[str, Any]) -> None:
         )
 
 
-class Trunk(NamedTuple):
-    """One agent's GNN in front of a decoder: omega_i, psi_i and phi_i (``None``: no messages)."""
-
-    omega: nn.Module
-    psi: nn.Module
-    phi: nn.Module | None
-
-
 class HetGPPOAgentModule(TorchRLModule, ValueFunctionAPI, InferenceOnlyAPI):
     """omega_i, psi_i, phi_i, Omega_i and Gamma_i of one agent.
 
@@ -120,14 +112,11 @@ class HetGPPOAgentModule(TorchRLModule, ValueFunctionAPI, InferenceOnlyAPI):
 
     def _make_trunk(self, cfg: dict[str, Any]) -> Trunk:
         """omega_i, psi_i and (with message passing) phi_i, as the model config sizes them."""
-        hidden, act = tuple(cfg["hidden"]), cfg["activation"]
-        z_dim, h_dim = cfg["z_dim"], cfg["h_dim"]
-        x_dim = self.layout.feature_size(self.node_velocity)
-        e_dim = edge_dim(self.layout.pos_dim, self.layout.vel_dim, self.edge_distance)
-        omega = make_mlp(x_dim, hidden, z_dim, act, activate_last=True)
-        psi = make_mlp(z_dim, hidden, h_dim, act)
-        phi = make_mlp(z_dim + e_dim, hidden, h_dim, act) if self.message_passing else None
-        return Trunk(omega, psi, phi)
+        return make_trunk(
+            self.layout, hidden=cfg["hidden"], z_dim=cfg["z_dim"], h_dim=cfg["h_dim"],
+            activation=cfg["activation"], node_velocity=self.node_velocity,
+            edge_distance=self.edge_distance, message_passing=self.message_passing,
+        )
 
     def trunk(self, part: str = "policy") -> Trunk:
         """The networks computing the h_i that ``part`` ("policy" or "value") decodes."""

@@ -25,6 +25,7 @@ from ray.rllib.core.rl_module.multi_rl_module import MultiRLModule
 from ray.rllib.utils.annotations import override
 
 from rllib_cohet.nn import HetGPPOConv, SelfOnlyConv, StackedMLP
+from rllib_cohet.nn.joint_trunk import joint_trunk
 from rllib_cohet.rl_modules.hetgppo_agent_module import HetGPPOAgentModule
 
 
@@ -73,17 +74,8 @@ class HetGPPOMultiRLModule(MultiRLModule):
     def _trunk_output(self, obs: torch.Tensor, part: str) -> torch.Tensor:
         """``[B, n, S] -> [B, n, H]``: Eq. 1 on every agent's ``part`` ("policy"/"value") trunk."""
         trunks = [self._rl_modules[aid].trunk(part) for aid in self.agent_ids]
-        omega = StackedMLP.from_mlps([t.omega for t in trunks])
-        x = self.layout.features(obs, keep_velocity=self.node_velocity)
-        phi = [t.phi for t in trunks]
-        return self.conv(
-            omega(x),  # z_i = omega_i(x_i)
-            self.layout.position(obs),
-            self.layout.velocity(obs),
-            self.comm_radius,
-            psi=StackedMLP.from_mlps([t.psi for t in trunks]),
-            phi=None if phi[0] is None else StackedMLP.from_mlps(phi),
-        )
+        return joint_trunk(trunks, self.conv, self.layout, obs,
+                           node_velocity=self.node_velocity, comm_radius=self.comm_radius)
 
     @property
     def separate_critic(self) -> bool:
