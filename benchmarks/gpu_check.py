@@ -503,7 +503,8 @@ def main(argv: list[str] | None = None) -> int:
         ("update", lambda: check_update(nets, device, data, sizes["minibatch"],
                                         sizes["epochs"])),
     ]
-    ray_ok = importlib.util.find_spec("ray") is not None
+    ray_spec = importlib.util.find_spec("ray")  # a bare "ray" folder (Ray's temp dir) is not Ray
+    ray_ok = ray_spec is not None and str(ray_spec.origin).endswith("__init__.py")
     if ray_ok and not args.skip_ray:
         checks.append(("rllib", lambda: check_rllib(device, quick)))
     data: dict[str, torch.Tensor] = {}
