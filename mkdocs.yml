@@ -45,6 +45,7 @@ nav:
       - Earlier sweep, sampling 200k tables: reproduce_sampling_200k/tables.md
   - Performance:
       - Current figures: performance.md
+      - GPU check: gpu_check.md
       - History: performance_history.md
   - Design: design.md
   - Development: development.md
