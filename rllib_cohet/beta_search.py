@@ -214,6 +214,8 @@ def plot_return_vs_beta(rows: Sequence[BetaResult], path: str | Path, title: str
     positive = sorted({r.beta for r in rows if r.beta > 0})
     if len(positive) >= 2 and positive[-1] / positive[0] >= 20:
         ax.set_xscale("symlog", linthresh=positive[0])
+    searched = sorted({r.beta for r in rows})
+    ax.set_xticks(searched, [f"{b:g}" for b in searched])  # ticks at the betas searched
     ax.set_xlabel("beta (weight of the intrinsic reward)")
     ax.set_ylabel("final extrinsic team return")
     ax.ticklabel_format(axis="y", style="plain", useOffset=False)  # values, not -1.269 + 1e-4

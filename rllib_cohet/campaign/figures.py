@@ -48,6 +48,14 @@ def curve_figure(path: Path, panels: list[tuple[str, str, str, dict[str, list]]]
     return path
 
 
+def _ticks_at(ax, betas: list[float]) -> None:
+    """x ticks at the betas searched (a log axis over 5, 20, 50 would show only 10^1)."""
+    from matplotlib.ticker import NullLocator
+
+    ax.set_xticks(betas, [f"{b:g}" for b in betas])
+    ax.xaxis.set_minor_locator(NullLocator())
+
+
 def _search_panel(ax, rows: list[SearchRecord], scenario: str, mode: str) -> None:
     for variant in sorted({r.variant for r in rows}):
         sel = [r for r in rows if r.variant == variant and r.beta_mode == mode]
@@ -59,6 +67,7 @@ def _search_panel(ax, rows: list[SearchRecord], scenario: str, mode: str) -> Non
         ax.scatter([r.beta for r in sel], [r.agent_return for r in sel], s=12, alpha=0.5,
                    color=line.get_color())
     ax.set_xscale("log")
+    _ticks_at(ax, sorted({r.beta for r in rows if r.beta_mode == mode}))
     ax.set_xlabel(f"beta ({mode} mode)")
     ax.set_ylabel("final agent return")
     ax.set_title(f"{scenario}: beta search, {mode}")
