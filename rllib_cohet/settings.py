@@ -243,6 +243,13 @@ class Section:
             )
 
 
+#: ``environment.vmas_semantics``: the installed VMAS 1.5's scenarios, or VMAS 1.2.x's numbers
+#: (the VMAS the CoHet authors ran) for :data:`VMAS_1_2_SCENARIOS`.
+VMAS_SEMANTICS: tuple[str, ...] = ("1.5", "1.2")
+#: The scenarios ``vmas_semantics: "1.2"`` changes (``rllib_cohet/envs/vmas_semantics.py``).
+VMAS_1_2_SCENARIOS: tuple[str, ...] = ("joint_passage", "reverse_transport", "mpe/simple_spread")
+
+
 @dataclass(frozen=True)
 class EnvSettings(Section):
     """The VMAS env: the ``env_config`` of our RLlib env (``VmasConfig`` is this class).
@@ -263,10 +270,23 @@ class EnvSettings(Section):
         "(envs/heterogeneity.py), else none")
     max_steps: int = setting(200, integer(1), "paper: episodes of 200 steps")
     device: str = setting("cpu", TEXT, "our choice: VMAS on the CPU (torch device name)")
+    vmas_semantics: str = setting(
+        "1.5", Spec(f"one of {list(VMAS_SEMANTICS)}, a quoted string (\"1.2\", not 1.2)",
+                    lambda v: v in VMAS_SEMANTICS),
+        "our choice: the installed VMAS 1.5's scenarios ('1.2': VMAS 1.2.x's rewards and "
+        "physics, the reference code's VMAS, for VMAS_1_2_SCENARIOS)")
     scenario: str = "navigation"
     seed: int | None = None
     #: The keys a file or caller gave (``env_config`` holds those, as given).
     given_keys: tuple[str, ...] = field(default=(), compare=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._require(self.specs()["vmas_semantics"].accepts(self.vmas_semantics),
+                      "vmas_semantics", self.specs()["vmas_semantics"].kind)
+        if self.vmas_semantics == "1.2" and self.scenario not in VMAS_1_2_SCENARIOS:
+            raise ExperimentError(
+                f"environment.vmas_semantics '1.2' is defined for {list(VMAS_1_2_SCENARIOS)} "
+                f"only, not {self.scenario!r}; use '1.5' (the default) or remove it")
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any] | None, **derived: Any) -> EnvSettings:

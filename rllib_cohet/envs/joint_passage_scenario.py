@@ -74,14 +74,21 @@ class JointPassageScenario(Scenario):
             count += (_sphere_box_distance(s_pos, radius, touch, boxes) <= near).sum((1, 2))
             count += (_box_line_distance(boxes, self.joint.landmark) <= near).sum(1)
         if self.walls:
-            count += (_sphere_line_distance(s_pos, radius, self.walls) <= near).sum((1, 2))
+            walls = (_sphere_line_distance(s_pos, radius, self.walls) <= near).sum((1, 2))
+            count += self.wall_contact_repeats() * walls
         return count
+
+    def wall_contact_repeats(self) -> int:
+        """How many times one sphere-wall contact is counted: once in VMAS 1.5 (under
+        ``vmas_semantics: "1.2"`` once per passage box, see
+        :class:`~rllib_cohet.envs.vmas_semantics.JointPassage12`)."""
+        return 1
 
     def _most_pairs(self) -> int:
         """How many pairs :meth:`collision_counts` looks at (the largest count)."""
         spheres = len(self.world.agents) + int(self.asym_package)
         boxes = sum(p.collide for p in self.passages)
-        return spheres * (boxes + len(self.walls)) + boxes
+        return spheres * (boxes + self.wall_contact_repeats() * len(self.walls)) + boxes
 
     def _penalty_of(self, count: torch.Tensor, size: int) -> torch.Tensor:
         """``count`` sequential float32 additions of ``collision_reward`` to 0, per sub-env."""

@@ -30,6 +30,7 @@ import vmas
 from vmas.simulator.scenario import BaseScenario
 
 from rllib_cohet.envs.joint_passage_scenario import JointPassageScenario
+from rllib_cohet.envs.vmas_semantics import scenario_1_2
 
 #: The paper's six scenarios (heterogeneity presets and communication radii exist for these).
 PAPER_SCENARIOS: tuple[str, ...] = (
@@ -85,11 +86,15 @@ def scenario_class(name: str) -> type[BaseScenario]:
 SAME_BUT_FASTER: dict[str, type[BaseScenario]] = {"joint_passage": JointPassageScenario}
 
 
-def scenario_to_build(name: str) -> BaseScenario:
+def scenario_to_build(name: str, vmas_semantics: str = "1.5") -> BaseScenario:
     """A new instance of the scenario ``name`` stands for (what VMAS's ``make_env`` gets).
 
-    :func:`scenario_class`'s class, or its stand-in in :data:`SAME_BUT_FASTER`.
+    :func:`scenario_class`'s class, or its stand-in in :data:`SAME_BUT_FASTER`; under
+    ``vmas_semantics="1.2"`` the VMAS 1.2.x version of it
+    (:func:`~rllib_cohet.envs.vmas_semantics.scenario_1_2`).
     """
+    if vmas_semantics == "1.2":
+        return scenario_1_2(name)
     return SAME_BUT_FASTER.get(name, scenario_class(name))()
 
 

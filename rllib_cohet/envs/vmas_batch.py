@@ -101,7 +101,7 @@ class VmasBatch:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             self.env = vmas.make_env(
-                scenario_to_build(config.scenario),
+                scenario_to_build(config.scenario, config.vmas_semantics),
                 num_envs=num_envs,
                 device=config.device,
                 continuous_actions=True,
