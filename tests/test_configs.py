@@ -22,8 +22,10 @@ SCENARIO_OF_FILE = {
 }
 VARIANT_OF_FILE = {"team": "cohet_team", "self": "cohet_self", "hetgppo": "hetgppo", "ippo": "ippo"}
 EXPERIMENT_FILES = sorted(p for p in CONFIGS.glob("*.yaml") if p.stem != "smoke")
-#: The reference profile (the authors' settings): one folder, its bases in reference/base/.
+#: The reference profile (the authors' settings), version 2: one folder, its bases in
+#: reference/base/; version 1 (kept to trace older results) in reference/v1/.
 REFERENCE_FILES = sorted(CONFIGS.glob("reference/*.yaml"))
+REFERENCE_V1_FILES = sorted(CONFIGS.glob("reference/v1/*.yaml"))
 
 
 def test_every_scenario_and_variant_has_a_config():
@@ -31,10 +33,12 @@ def test_every_scenario_and_variant_has_a_config():
     assert {p.name for p in EXPERIMENT_FILES} == expected
     assert (CONFIGS / "sampling_team.yaml").is_file()
     assert {p.name for p in REFERENCE_FILES} == expected
+    assert {p.name for p in REFERENCE_V1_FILES} == expected
     every_yaml = {p.relative_to(CONFIGS) for p in CONFIGS.rglob("*.y*ml")}
     bases = {p for p in every_yaml if p.parts[-2:-1] == ("base",)}
     assert every_yaml - bases == {*(p.relative_to(CONFIGS) for p in EXPERIMENT_FILES),
                                   *(p.relative_to(CONFIGS) for p in REFERENCE_FILES),
+                                  *(p.relative_to(CONFIGS) for p in REFERENCE_V1_FILES),
                                   Path("smoke.yaml")}  # no experiment file goes untested
 
 
@@ -92,33 +96,51 @@ def test_config_builds_what_its_name_says(path: Path):
 
 
 #: The authors' settings per scenario (docs/reference_profile.md): comm radius, epochs,
-#: kl_coeff, entropy_coeff, grad_clip, activation, (beta, beta_mode).
+#: kl_coeff, entropy_coeff, grad_clip, activation, (beta, beta_mode), version 2's.
 REFERENCE = {
     "flocking": (0.75, 45, 0.0, 0.0, 40, "tanh", (20, "percent")),
     "navigation": (0.75, 40, 0.01, 0.01, None, "relu", (20, "percent")),
-    "reverse_transport": (0.75, 40, 0.01, 0.01, None, "relu", (100, "plain")),
+    "reverse_transport": (0.65, 40, 0.01, 0.01, None, "relu", (30, "plain")),
     "sampling": (0.5, 45, 0.01, 0.0, 40, "tanh", (20, "percent")),
-    "joint_passage": (0.75, 40, 0.01, 0.0, 40, "tanh", (20, "percent")),
+    "joint_passage": (0.75, 40, 0.01, 0.0, 40, "tanh", (2, "plain")),
     "mpe/simple_spread": (0.45, 40, 0.01, 0.01, None, "relu", (20, "percent")),
 }
+#: Where version 1 differs: reverse transport from the authors' oldest script, joint
+#: passage's earlier beta.
+REFERENCE_V1 = {
+    **REFERENCE,
+    "reverse_transport": (0.75, 40, 0.01, 0.01, None, "relu", (100, "plain")),
+    "joint_passage": (0.75, 40, 0.01, 0.0, 40, "tanh", (20, "percent")),
+}
+#: Version 2's scenarios under VMAS 1.2.x's semantics (environment.vmas_semantics).
+UNDER_VMAS_1_2 = {"joint_passage", "reverse_transport", "mpe/simple_spread"}
 
 
-@pytest.mark.parametrize("path", REFERENCE_FILES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", REFERENCE_FILES + REFERENCE_V1_FILES,
+                         ids=lambda p: "/".join(p.parts[-2:]))
 def test_reference_config_sets_the_authors_values(path: Path):
     import math
 
+    v1 = path.parent.name == "v1"
     scenario_part, variant_part = path.stem.rsplit("_", 1)
     scenario, variant = SCENARIO_OF_FILE[scenario_part], VARIANT_OF_FILE[variant_part]
     exp = load_experiment(path)
-    assert (exp.name, exp.scenario, exp.variant) == (f"reference_{path.stem}", scenario, variant)
+    name = f"reference_{path.stem}" if v1 else f"reference_v2_{path.stem}"
+    assert (exp.name, exp.scenario, exp.variant) == (name, scenario, variant)
     config = build_config(exp)
-    radius, epochs, kl, entropy, clip, activation, (beta, mode) = REFERENCE[scenario]
+    radius, epochs, kl, entropy, clip, activation, (beta, mode) = (
+        REFERENCE_V1 if v1 else REFERENCE)[scenario]
     assert (config.lr, config.gamma, config.lambda_, config.clip_param) == (5e-5, 0.99, 0.9, 0.2)
     assert math.isinf(config.vf_clip_param) and config.vf_loss_coeff == 1.0
     assert (config.train_batch_size_per_learner, config.minibatch_size) == (60000, 4096)
     assert (config.num_epochs, config.kl_coeff, config.entropy_coeff) == (epochs, kl, entropy)
     assert config.use_kl_loss is (kl > 0) and config.grad_clip == clip
     assert config.env_config["heterogeneity"] == "none"
+    semantics = "1.2" if scenario in UNDER_VMAS_1_2 and not v1 else "1.5"
+    assert config.env_config.get("vmas_semantics", "1.5") == semantics
+    if scenario == "reverse_transport":
+        kwargs = config.env_config["scenario_kwargs"]
+        assert (kwargs["n_agents"], kwargs["package_mass"]) == ((8, 10) if v1 else (3, 1))
     specs = config.rl_module_spec.rl_module_specs
     for mid, spec in specs.items():
         if mid.startswith("agent_"):
@@ -130,6 +152,12 @@ def test_reference_config_sets_the_authors_values(path: Path):
     if variant.startswith("cohet_"):
         assert cohet["comm_radius"] == radius and cohet["error"] == "mse"
         assert (cohet["beta"], cohet["beta_mode"]) == (beta, mode)
+        old_dims = v1 and scenario in ("navigation", "reverse_transport")
+        assert cohet["dynamics_loss_dims"] == ([0, 6] if old_dims else None)
+        # v2: about one dynamics step per 200 env steps, the authors' one per episode
+        assert cohet["dynamics_epochs"] == (1 if v1 else 20)
+        steps_per_env_step = cohet["dynamics_epochs"] / config.minibatch_size
+        assert v1 or 1 / 210 < steps_per_env_step < 1 / 195
 
 
 def test_reference_values_name_their_source():

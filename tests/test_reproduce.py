@@ -93,9 +93,12 @@ def test_chosen_beta_is_the_best_mean_and_adds_searched_runs(reproduce, tmp_path
     assert reproduce.chosen_beta(rows, "sampling", "cohet_team") == (0.1, "plain")
     assert reproduce.chosen_beta(rows, "sampling", "cohet_self") == (20.0, "percent")
     assert reproduce.chosen_beta(rows, "navigation", "cohet_team") is None
-    # the authors' beta comes from the profile's file: reverse transport's is 100, plain
+    # the authors' beta comes from the profile's file: reverse transport's is 30, plain (v1:
+    # 100, plain)
     assert reproduce.profile_beta("configs/reference/sampling_team.yaml") == (20.0, "percent")
     assert reproduce.profile_beta("configs/reference/reverse_transport_self.yaml") == (
+        30.0, "plain")
+    assert reproduce.profile_beta("configs/reference/v1/reverse_transport_self.yaml") == (
         100.0, "plain")
     append_records(args.docs / "beta_search.csv", rows[:2])  # percent only: no pick yet
     assert not [j for j in reproduce.plan(args) if j.beta_source == "searched"]

@@ -1,6 +1,6 @@
 # CoHet_self: r_int from the agent's own dynamics model, on HetGPPO.
-# Reference profile (docs/reference_profile.md), flocking; everything else is in
+# Reference profile v2 (docs/reference_profile.md), flocking; everything else is in
 # base/flocking_cohet.yaml and base/common.yaml.
-reference_flocking_self:
+reference_v2_flocking_self:
   base: base/flocking_cohet.yaml
   variant: cohet_self  # this file's variant

@@ -1,6 +1,6 @@
 # IPPO: the HetGPPO agent network with communication off (the authors' IPPO).
-# Reference profile (docs/reference_profile.md), joint_passage; everything else is in
+# Reference profile v2 (docs/reference_profile.md), joint_passage; everything else is in
 # base/joint_passage.yaml and base/common.yaml.
-reference_joint_passage_ippo:
+reference_v2_joint_passage_ippo:
   base: base/joint_passage.yaml
   variant: ippo  # this file's variant

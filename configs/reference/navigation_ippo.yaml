@@ -1,6 +1,6 @@
 # IPPO: the HetGPPO agent network with communication off (the authors' IPPO).
-# Reference profile (docs/reference_profile.md), navigation; everything else is in
+# Reference profile v2 (docs/reference_profile.md), navigation; everything else is in
 # base/navigation.yaml and base/common.yaml.
-reference_navigation_ippo:
+reference_v2_navigation_ippo:
   base: base/navigation.yaml
   variant: ippo  # this file's variant

@@ -1,6 +1,6 @@
 # IPPO: the HetGPPO agent network with communication off (the authors' IPPO).
-# Reference profile (docs/reference_profile.md), reverse_transport; everything else is in
+# Reference profile v2 (docs/reference_profile.md), reverse_transport; everything else is in
 # base/reverse_transport.yaml and base/common.yaml.
-reference_reverse_transport_ippo:
+reference_v2_reverse_transport_ippo:
   base: base/reverse_transport.yaml
   variant: ippo  # this file's variant

@@ -1,6 +1,6 @@
 # CoHet_self: r_int from the agent's own dynamics model, on HetGPPO.
-# Reference profile (docs/reference_profile.md), reverse_transport; everything else is in
+# Reference profile v2 (docs/reference_profile.md), reverse_transport; everything else is in
 # base/reverse_transport_cohet.yaml and base/common.yaml.
-reference_reverse_transport_self:
+reference_v2_reverse_transport_self:
   base: base/reverse_transport_cohet.yaml
   variant: cohet_self  # this file's variant

@@ -1,19 +1,19 @@
 # VMAS sampling: agents collect one-time rewards from a density on a grid.
-# Reference profile (docs/reference_profile.md): what differs from common.yaml for
+# Reference profile v2 (docs/reference_profile.md): what differs from common.yaml for
 # this scenario.
 base: common.yaml
 env: sampling
 
 config:
-  num_epochs: 45  # authors' late sampling script
-  entropy_coeff: 0.0  # authors' late sampling script
-  grad_clip: 40  # authors' late sampling script
+  num_epochs: 45  # authors' sampling script 63d7d0f
+  entropy_coeff: 0.0  # authors' sampling script 63d7d0f
+  grad_clip: 40  # authors' sampling script 63d7d0f
 
 environment:
   scenario_kwargs:
-    n_agents: 3  # authors' late sampling script
-    lidar_range: 0.75  # authors' late sampling script
-    # shared_rew: the VMAS default (true), as in the authors' late sampling script
+    n_agents: 3  # authors' sampling script 63d7d0f
+    lidar_range: 0.75  # authors' sampling script 63d7d0f
+    # shared_rew: the VMAS default (true), as in the authors' sampling script 63d7d0f
 policy:
   model_config:
-    activation: tanh  # authors' late sampling script
+    activation: tanh  # authors' sampling script 63d7d0f

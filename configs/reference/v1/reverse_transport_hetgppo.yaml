@@ -1,0 +1,8 @@
+# HetGPPO: per-agent GNN policies (Eq. 1).
+# Reference profile v1 (docs/reference_profile.md), reverse_transport; everything else is in
+# base/reverse_transport.yaml and base/common.yaml.
+reference_reverse_transport_hetgppo:
+  base: base/reverse_transport.yaml
+  variant: hetgppo  # this file's variant
+  policy:
+    comm_radius: 0.75  # authors' late reverse transport script

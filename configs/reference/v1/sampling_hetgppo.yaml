@@ -1,0 +1,8 @@
+# HetGPPO: per-agent GNN policies (Eq. 1).
+# Reference profile v1 (docs/reference_profile.md), sampling; everything else is in
+# base/sampling.yaml and base/common.yaml.
+reference_sampling_hetgppo:
+  base: base/sampling.yaml
+  variant: hetgppo  # this file's variant
+  policy:
+    comm_radius: 0.5  # authors' late sampling script
