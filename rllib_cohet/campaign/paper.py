@@ -32,6 +32,6 @@ FULL_ITERATION = (
     "One 60000-step iteration of the reference profile (sampling, CoHet_team, 300 sub-envs, "
     "minibatch 4096, 45 epochs) took 119.8 s and 130.5 s on one core of the 2-core CPU "
     "machine this project is developed on (commit 94d2ed6, `rllib train -f "
-    "configs/reference/sampling_team.yaml --stop '{\"training_iteration\": 2}'`). 1000 "
+    "configs/reference/v1/sampling_team.yaml --stop '{\"training_iteration\": 2}'`). 1000 "
     "iterations are therefore about 35 hours per run there, 96 runs about 3400 core-hours."
 )
