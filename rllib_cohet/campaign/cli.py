@@ -26,8 +26,8 @@ ACTIONS = ("report_only", "forget", "why", "dry_run", "build_only")
 
 def _budget_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--profile", choices=sorted(PROFILES), default="reference",
-                   help="reference: configs/reference (the authors' settings, profile v2; default); "
-                        "reference_v1: configs/reference/v1 (profile v1, for old rows); "
+                   help="reference: configs/reference (the authors' settings, profile v2; "
+                        "default); reference_v1: configs/reference/v1 (profile v1, for old rows); "
                         "project: configs/")
     p.add_argument("--steps", type=int, default=204000,
                    help="env steps per Table-1 run (default 204000 = 34 x 6000, 1/294 of the "
