@@ -22,12 +22,12 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import torch
-from torch import nn
 from ray.rllib.core.columns import Columns
+from ray.rllib.core.distribution.torch.torch_distribution import TorchDiagGaussian
 from ray.rllib.core.rl_module.apis import InferenceOnlyAPI, ValueFunctionAPI
 from ray.rllib.core.rl_module.torch import TorchRLModule
-from ray.rllib.models.torch.torch_distributions import TorchDiagGaussian
 from ray.rllib.utils.annotations import override
+from torch import nn
 
 from rllib_cohet.envs.obs_layout import ObsLayout
 from rllib_cohet.nn import ACTIVATIONS, edge_dim, make_mlp
