@@ -22,9 +22,12 @@ import sys
 from collections.abc import Sequence
 
 from rllib_cohet.experiment import ExperimentError, build_config, load_experiment
+from rllib_cohet.quiet import quiet_notices
 
 #: Exit code of user errors (argparse's own).
 USAGE_ERROR = 2
+#: Help of ``-v`` where it only brings back what :mod:`rllib_cohet.quiet` silences.
+VERBOSE_HELP = "also print Ray's, RLlib's and Tune's own notices"
 
 
 def _parser(prog: str) -> argparse.ArgumentParser:
@@ -56,12 +59,14 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                        metavar="KEY=VALUE", help="override one value (dotted key, YAML "
                        "value): --set config.lr=1e-4 --set cohet.beta=0.1; repeatable")
     train.add_argument("-v", "--verbose", action="count", default=0,
-                       help="Tune's own progress output (-v status tables, -vv results)")
+                       help="Ray's, RLlib's and Tune's own notices and Tune's progress output "
+                       "(-v status tables, -vv results)")
 
     ev = sub.add_parser("evaluate", help="deterministic episodes of a checkpoint")
     ev.add_argument("checkpoint", help="a checkpoint_* folder, or a trial / experiment "
                     "folder (its newest checkpoint)")
     ev.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
+    ev.add_argument("-v", "--verbose", action="count", default=0, help=VERBOSE_HELP)
 
     rend = sub.add_parser("render", help="one deterministic episode of a checkpoint as a GIF "
                           "or MP4")
@@ -74,6 +79,7 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     rend.add_argument("--seed", type=int, default=0, help="seed of the episode (default 0)")
     rend.add_argument("--size", type=int, default=400, help="width = height in pixels "
                       "(default 400)")
+    rend.add_argument("-v", "--verbose", action="count", default=0, help=VERBOSE_HELP)
 
     exp = sub.add_parser("export", help="one agent's policy as a TorchScript file (no Ray "
                          "needed to run it)")
@@ -81,6 +87,7 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                      "below it (the newest)")
     exp.add_argument("--agent", required=True, help="the agent id, e.g. agent_0")
     exp.add_argument("--out", help="the .pt file to write (default <agent>.pt)")
+    exp.add_argument("-v", "--verbose", action="count", default=0, help=VERBOSE_HELP)
 
     plot = sub.add_parser("plot", help="learning-curve PNGs from runs' progress.csv")
     plot.add_argument("runs", nargs="+", help="trial or experiment folders (searched for "
@@ -103,7 +110,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     prog = name if name in ("rllib", "rllib-cohet") else "rllib"
     args = _parser(prog).parse_args(argv)
     try:
-        code = COMMANDS[args.command](args, prog)
+        with quiet_notices(getattr(args, "verbose", True)):  # plot starts no Ray
+            code = COMMANDS[args.command](args, prog)
     except ExperimentError as e:
         print(f"{prog}: error: {e}", file=sys.stderr)
         code = USAGE_ERROR

@@ -108,28 +108,47 @@ def init_ray(address: str | None, num_cpus: int | None = None) -> bool:
     A local run uses ``address="local"`` so that it never attaches to another user's Ray
     instance on the same machine; pass ``--ray-address auto`` to join a running cluster.
 
+    Inside :func:`rllib_cohet.quiet.quiet_notices` the Ray started or joined is quiet
+    (:func:`rllib_cohet.quiet.ray_init_kwargs`).
+
     Returns:
         Whether this call initialised Ray (``False``: it already was; leave it running).
     """
     import ray
 
+    from rllib_cohet.quiet import ray_init_kwargs
     from rllib_cohet.ray_start import ray_init
 
+    quiet = ray_init_kwargs(local=not address)  # {} unless inside quiet_notices
     if ray.is_initialized():
         return False
     if address:
         # A cluster's (or a submitted job's) runtime_env is the cluster's business; our
         # processes pin torch threads themselves (rllib_cohet.threads).
-        ray.init(address=address)
+        ray.init(address=address, **quiet)
     else:
         ray_init(  # a start-up timeout on a busy machine: started again
             address="local",
             num_cpus=num_cpus or os.cpu_count() or 1,
             include_dashboard=False,
             dashboard_host="127.0.0.1",
-            runtime_env={"env_vars": THREAD_ENV},
+            runtime_env={"env_vars": THREAD_ENV, **quiet.pop("runtime_env", {})},
+            **quiet,
         )
     return True
+
+
+def ppo_trainable() -> type:
+    """RLlib's ``PPO`` Algorithm class, the trainable Tune is given.
+
+    Tune is given the class, not the name ``"PPO"``: to look a name up, Tune imports every
+    RLlib algorithm (``ray.rllib._register_all``), and importing DreamerV3 makes and resets a
+    gymnasium CartPole, whose Box-precision and observation-space warnings then print at the
+    start of every run as if they were about our environment.
+    """
+    from ray.rllib.algorithms.ppo import PPO
+
+    return PPO
 
 
 def param_space(config: PPOConfig, exp: Experiment, num_samples: int) -> dict[str, Any]:
@@ -186,12 +205,13 @@ def run_experiment(
     if resume:
         # The experiment continues exactly as it was started (Tune restores its param space,
         # stop criteria and checkpoint settings from <exp_dir>/tuner.pkl).
-        tuner = tune.Tuner.restore(str(exp_dir), trainable="PPO", resume_errored=True)
+        tuner = tune.Tuner.restore(str(exp_dir), trainable=ppo_trainable(),
+                                   resume_errored=True)
     else:
         space = param_space(config, exp, num_samples)
         seeded = num_samples > 1 and exp.settings.runner.seed is not None
         tuner = tune.Tuner(
-            "PPO",
+            ppo_trainable(),
             param_space=space,
             tune_config=tune.TuneConfig(
                 num_samples=1 if seeded else num_samples,

@@ -95,7 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     from ray import tune
 
     from rllib_cohet.beta_search import results_table
-    from rllib_cohet.train import IterationLine, TrialsDone, init_ray
+    from rllib_cohet.train import IterationLine, TrialsDone, init_ray, ppo_trainable
 
     name = args.name or f"{exp.name}_beta_search"
     storage = args.storage_path
@@ -108,10 +108,11 @@ def main(argv: list[str] | None = None) -> int:
             if not tune.Tuner.can_restore(exp_path):
                 print(f"beta_search: error: --resume: no search at {exp_path}", file=sys.stderr)
                 return 2
-            tuner = tune.Tuner.restore(exp_path, trainable="PPO", resume_errored=True)
+            tuner = tune.Tuner.restore(exp_path, trainable=ppo_trainable(),
+                                       resume_errored=True)
         else:
             tuner = tune.Tuner(
-                "PPO",
+                ppo_trainable(),
                 param_space=space,
                 tune_config=tune.TuneConfig(scheduler=scheduler),
                 run_config=tune.RunConfig(
