@@ -13,10 +13,12 @@ On a Ray cluster only the flags change (the cluster's CPUs run the trials in par
 
 Every trial is the experiment YAML's run (``rllib train`` would run the same) with its own
 beta (``intrinsic.beta``) and seed. Tune writes the trials under ``<storage-path>/<name>/``;
-at the end this script writes ``beta_search.csv`` (beta, seed, iterations, final extrinsic team and agent return, mean intrinsic reward, status) and
-``beta_search.png`` (final team return vs beta) there and prints the table. ``--resume``
-continues an interrupted search. ``--scheduler asha`` stops weak trials early on the
-extrinsic team return (a trial it stopped has fewer iterations in the table).
+at the end this script writes ``beta_search.csv`` (beta, seed, iterations, final extrinsic
+team and agent return, mean intrinsic reward, status) and ``beta_search.png`` (final team
+return vs beta) there and prints the table. ``--resume`` continues an interrupted search.
+``--scheduler asha`` stops weak trials early on the extrinsic team return (a trial it stopped
+has fewer iterations in the table). Ray's, RLlib's and Tune's own notices are silenced as in
+``rllib train`` (:mod:`rllib_cohet.quiet`); ``-v`` prints them and Tune's status tables.
 """
 
 from __future__ import annotations
@@ -54,6 +56,8 @@ def _args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--set", dest="overrides", action="append", default=[],
                         metavar="KEY=VALUE", help="override one YAML value, as rllib train --set")
     parser.add_argument("--resume", action="store_true", help="continue an interrupted search")
+    parser.add_argument("-v", "--verbose", action="count", default=0,
+                        help="Ray's, RLlib's and Tune's own notices and Tune's status tables")
     args = parser.parse_args(argv)
     if args.seeds < 1 or args.iterations < 1:
         parser.error("--seeds and --iterations must be >= 1")
@@ -78,6 +82,13 @@ def resolve_config(path: str) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     args = _args(argv)
+    from rllib_cohet.quiet import quiet_notices
+
+    with quiet_notices(args.verbose):
+        return _search(args)
+
+
+def _search(args: argparse.Namespace) -> int:
     try:
         from rllib_cohet.beta_search import asha, check_betas, param_space
 
@@ -122,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
                     checkpoint_config=tune.CheckpointConfig(**exp.checkpoint),
                     callbacks=[IterationLine(exp.stop),
                                TrialsDone(len(betas) * args.seeds)],
-                    verbose=0,
+                    verbose=args.verbose,
                 ),
             )
         print(f"beta search: {exp.source}, betas {betas}, {args.seeds} seed(s), "
