@@ -13,8 +13,9 @@ million page faults (``benchmarks/allocator.py`` measures it).
 and to keep what is freed at the top of it (``M_TRIM_THRESHOLD`` 2 GiB, ``M_TOP_PAD`` 64 MiB),
 so the pages of a freed tensor are reused by the next one. The arithmetic is unchanged (bit
 for bit the same weights); the process keeps its peak heap (40-55% more peak resident
-memory on that iteration). Importing :mod:`rllib_cohet` calls it, so every process that runs our
-modules (driver, EnvRunners, Learners, Tune trials) does. ``RLLIB_COHET_MALLOC=default`` in
+memory on that iteration). :func:`rllib_cohet.process_setup.setup_process` calls it where a
+process is ours (the CLI, our EnvRunners, envs and Learners; not on import), so the driver,
+EnvRunners, Learners and Tune trials do. ``RLLIB_COHET_MALLOC=default`` in
 the environment leaves glibc's defaults; a C library other than glibc (macOS, musl) is left
 as it is.
 """

@@ -22,6 +22,7 @@ import sys
 from collections.abc import Sequence
 
 from rllib_cohet.experiment import ExperimentError, build_config, load_experiment
+from rllib_cohet.process_setup import setup_process
 
 #: Exit code of user errors (argparse's own).
 USAGE_ERROR = 2
@@ -102,6 +103,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     name = os.path.basename(sys.argv[0])
     prog = name if name in ("rllib", "rllib-cohet") else "rllib"
     args = _parser(prog).parse_args(argv)
+    setup_process()  # this process is ours: malloc and torch threads (not on import)
     try:
         code = COMMANDS[args.command](args, prog)
     except ExperimentError as e:

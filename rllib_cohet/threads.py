@@ -2,8 +2,9 @@
 
 On the 2-core machines this project targets, torch's default intra-op thread pool made a PPO
 iteration about 10x slower through oversubscription (driver, learner and EnvRunners each
-spawning one thread per core). Every process that runs torch calls :func:`pin_torch_threads`:
-importing :mod:`rllib_cohet` does it, and so does every EnvRunner and Learner we build.
+spawning one thread per core). Every process of ours calls :func:`pin_torch_threads`
+through :func:`rllib_cohet.process_setup.setup_process` (the CLI, every EnvRunner, env and
+Learner we build); importing :mod:`rllib_cohet` does not.
 """
 
 from __future__ import annotations

@@ -20,8 +20,8 @@ PAGES = 40000 * 256 * 4 // 4096  # one activation: 10000 pages
 
 CHILD = """
 import resource, torch
-import rllib_cohet
 from rllib_cohet.allocator import keep_freed_memory
+applied = keep_freed_memory()  # what rllib_cohet.process_setup.setup_process does first
 torch.manual_seed(0)
 layer, x = torch.nn.Linear(256, 256), torch.randn(40000, 256)
 faults = []
@@ -29,7 +29,7 @@ for _ in range(16):
     before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
     layer(torch.tanh(layer(x))).sum().backward()
     faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
-print(keep_freed_memory(), sum(faults[4:]), float(layer.weight.grad.sum()))
+print(applied, sum(faults[4:]), float(layer.weight.grad.sum()))
 """
 
 

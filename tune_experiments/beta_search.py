@@ -31,6 +31,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # a checkout without pip install
 
 from rllib_cohet.experiment import ExperimentError, build_config, load_experiment  # noqa: E402
+from rllib_cohet.process_setup import setup_process  # noqa: E402
 
 
 def _args(argv: list[str] | None) -> argparse.Namespace:
@@ -78,6 +79,7 @@ def resolve_config(path: str) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     args = _args(argv)
+    setup_process()  # this process is ours: malloc and torch threads (not on import)
     try:
         from rllib_cohet.beta_search import asha, check_betas, param_space
 

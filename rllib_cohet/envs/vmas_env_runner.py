@@ -60,7 +60,7 @@ from rllib_cohet.envs.episode_callbacks import EpisodeCallbacks
 from rllib_cohet.envs.vmas_batch import VmasBatch, VmasConfig
 from rllib_cohet.envs.vmas_vector_env import VmasVectorEnv
 from rllib_cohet.rllib_compat import custom_env_connectors
-from rllib_cohet.threads import pin_torch_threads
+from rllib_cohet.process_setup import setup_process
 
 TEAM_EPISODE_RETURN_MEAN = "team_episode_return_mean"
 AGENT_MEAN_EPISODE_RETURN_MEAN = "agent_mean_episode_return_mean"
@@ -76,7 +76,7 @@ class VmasEnvRunner(MultiAgentEnvRunner):
 
     @override(MultiAgentEnvRunner)
     def __init__(self, config: AlgorithmConfig, **kwargs) -> None:
-        pin_torch_threads()
+        setup_process()
         if any(c is not None for c in custom_env_connectors(config)):
             raise ValueError(
                 "VmasEnvRunner runs no env-to-module / module-to-env connectors; remove the "

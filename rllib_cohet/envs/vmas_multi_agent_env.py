@@ -21,7 +21,7 @@ from ray.rllib.utils.annotations import override
 from ray.rllib.utils.typing import MultiAgentDict
 
 from rllib_cohet.envs.vmas_batch import VmasBatch, VmasConfig
-from rllib_cohet.threads import pin_torch_threads
+from rllib_cohet.process_setup import setup_process
 
 
 class VmasMultiAgentEnv(MultiAgentEnv):
@@ -33,7 +33,7 @@ class VmasMultiAgentEnv(MultiAgentEnv):
 
     def __init__(self, config: dict[str, Any] | None = None) -> None:
         super().__init__()
-        pin_torch_threads()
+        setup_process()
         self.vmas_config = VmasConfig.from_dict(dict(config or {}))
         self._first_seed = self.vmas_config.seed  # only the first reset uses it
         self.batch = VmasBatch(self.vmas_config, num_envs=1)

@@ -10,7 +10,6 @@ from rllib_cohet.learners.aligned_minibatch_iterator import AlignedMiniBatchIter
 from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.gradient_all_reduce import AllReduceGradientsMixin
 from rllib_cohet.rllib_compat import cyclic_iterator_args
-from rllib_cohet.threads import pin_torch_threads
 
 
 class AlignedPPOTorchLearner(AllReduceGradientsMixin, FastPPOTorchLearner):
@@ -23,11 +22,6 @@ class AlignedPPOTorchLearner(AllReduceGradientsMixin, FastPPOTorchLearner):
     :class:`~rllib_cohet.learners.gradient_all_reduce.AllReduceGradientsMixin` (DDP wrappers
     would miss the joint forward's calls into other agents' networks).
     """
-
-    @override(PPOTorchLearner)
-    def build(self) -> None:
-        pin_torch_threads()
-        super().build()
 
     @override(PPOTorchLearner)
     def _create_iterator_if_necessary(self, *, shuffle_batch_per_epoch: bool = False, **kwargs):

@@ -27,7 +27,6 @@ from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
 from rllib_cohet.rllib_compat import iterator_batch, learner_connector, learner_module_spec
 from rllib_cohet.settings import IntrinsicSettings
-from rllib_cohet.threads import pin_torch_threads
 
 
 class CoHetLearnerMixin(AllReduceGradientsMixin):
@@ -39,7 +38,6 @@ class CoHetLearnerMixin(AllReduceGradientsMixin):
     """
 
     def build(self) -> None:
-        pin_torch_threads()
         #: The CoHet settings, read once from the config.
         self.intrinsic = IntrinsicSettings.from_learner_config(self.config)
         # The dynamics models see one agent's spaces (RLlib fills in only the agents').

@@ -42,6 +42,7 @@ from torch.optim.optimizer import _global_optimizer_post_hooks, _global_optimize
 
 from rllib_cohet.learners.joint_ppo_loss import JointPPOLossMixin
 from rllib_cohet.learners.kl_coeff_state import KLCoeffStateMixin
+from rllib_cohet.process_setup import setup_process
 
 
 def surely_finite(grads: list[torch.Tensor]) -> bool:
@@ -159,4 +160,10 @@ class FastPPOTorchLearner(
     with RLlib's per-minibatch metrics logged once per update to the same reduced values
     (:class:`~rllib_cohet.learners.per_update_metrics.PerUpdateMetricsMixin`, a base of the
     joint loss); its KL coefficients are part of its state
-    (:class:`~rllib_cohet.learners.kl_coeff_state.KLCoeffStateMixin`)."""
+    (:class:`~rllib_cohet.learners.kl_coeff_state.KLCoeffStateMixin`). Its ``build`` sets up
+    the process (:func:`~rllib_cohet.process_setup.setup_process`) before any tensor is made."""
+
+    @override(PPOTorchLearner)
+    def build(self) -> None:
+        setup_process()
+        super().build()
