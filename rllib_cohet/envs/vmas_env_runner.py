@@ -59,8 +59,8 @@ from rllib_cohet.envs.episode_builder import Rollout, build_episodes
 from rllib_cohet.envs.episode_callbacks import EpisodeCallbacks
 from rllib_cohet.envs.vmas_batch import VmasBatch, VmasConfig
 from rllib_cohet.envs.vmas_vector_env import VmasVectorEnv
-from rllib_cohet.rllib_compat import custom_env_connectors
 from rllib_cohet.process_setup import setup_process
+from rllib_cohet.rllib_compat import custom_env_connectors
 
 TEAM_EPISODE_RETURN_MEAN = "team_episode_return_mean"
 AGENT_MEAN_EPISODE_RETURN_MEAN = "agent_mean_episode_return_mean"
