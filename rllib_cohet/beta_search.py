@@ -22,8 +22,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from rllib_cohet.experiment import Experiment, ExperimentError
-from rllib_cohet.settings import IntrinsicSettings
+from rllib_cohet.experiment import Experiment
 from rllib_cohet.runs import (
     AGENT_RETURN,
     INTRINSIC_REWARD,
@@ -33,6 +32,7 @@ from rllib_cohet.runs import (
     columns_from_result_json,
     run_from_record,
 )
+from rllib_cohet.settings import ExperimentError, IntrinsicSettings
 
 if TYPE_CHECKING:
     from ray.rllib.algorithms.ppo import PPOConfig

@@ -21,8 +21,9 @@ import os
 import sys
 from collections.abc import Sequence
 
-from rllib_cohet.experiment import ExperimentError, build_config, load_experiment
+from rllib_cohet.experiment import build_config, load_experiment
 from rllib_cohet.process_setup import setup_process
+from rllib_cohet.settings import ExperimentError
 
 #: Exit code of user errors (argparse's own).
 USAGE_ERROR = 2
@@ -55,7 +56,7 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                        "trials continue from their last checkpoint)")
     train.add_argument("--set", dest="overrides", action="append", default=[],
                        metavar="KEY=VALUE", help="override one value (dotted key, YAML "
-                       "value): --set config.lr=1e-4 --set cohet.beta=0.1; repeatable")
+                       "value): --set config.lr=1e-4 --set intrinsic.beta=0.1; repeatable")
     train.add_argument("-v", "--verbose", action="count", default=0,
                        help="Tune's own progress output (-v status tables, -vv results)")
 

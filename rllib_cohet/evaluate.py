@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rllib_cohet.experiment import ExperimentError
+from rllib_cohet.settings import ExperimentError
 
 if TYPE_CHECKING:
     from ray.rllib.algorithms.algorithm import Algorithm

@@ -37,8 +37,8 @@ from typing import Any
 import torch
 from torch import nn
 
-from rllib_cohet.experiment import ExperimentError
 from rllib_cohet.nn.comm_graph import edge_dim as edge_size
+from rllib_cohet.settings import ExperimentError
 
 #: Where a checkpoint keeps the learner's per-module states.
 MODULES_DIR = Path("learner_group") / "learner" / "rl_module"

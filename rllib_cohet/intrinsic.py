@@ -23,7 +23,7 @@ Choices where the paper and the authors' public reference code differ, or both a
   reference code). Predictions by agents outside ``N_i`` are masked out (selected away, not
   multiplied by 0), so they may hold anything, NaN included.
 
-How ``r_int`` enters the reward (``beta_mode``, :data:`BETA_MODES`):
+How ``r_int`` enters the reward (``beta_mode``, :data:`rllib_cohet.settings.BETA_MODES`):
 
 - ``"plain"``: ``r_total = r_ext + beta * r_int`` (the paper's Algorithm 1; the default).
 - ``"percent"``: ``r_total = r_ext + percent_scaled(r_int, r_ext, ...)``
@@ -40,14 +40,13 @@ import math
 import torch
 
 from rllib_cohet.nn.comm_graph import neighbour_mask as _comm_neighbour_mask
-from rllib_cohet.settings import BETA_MODES, INTRINSIC_ERRORS, INTRINSIC_VARIANTS
+from rllib_cohet.settings import INTRINSIC_ERRORS, INTRINSIC_VARIANTS
 
 DIST_EPS = 1e-6
 """Lower bound on the distance in Eq. 3 (our choice; the paper and reference code have none)."""
 
-#: The variants, error norms and beta modes (held with the settings that choose them).
+#: The intrinsic rewards' variants ("team", "self"; named with the settings that choose them).
 VARIANTS: tuple[str, ...] = tuple(INTRINSIC_VARIANTS.values())
-ERRORS, BETA_MODES = INTRINSIC_ERRORS, BETA_MODES
 
 
 def _check_radius(comm_radius: float) -> None:
@@ -141,8 +140,8 @@ def intrinsic_reward(
     """
     if variant not in VARIANTS:
         raise ValueError(f"unknown variant {variant!r}; expected one of {VARIANTS}")
-    if error not in ERRORS:
-        raise ValueError(f"unknown error {error!r}; expected one of {ERRORS}")
+    if error not in INTRINSIC_ERRORS:
+        raise ValueError(f"unknown error {error!r}; expected one of {INTRINSIC_ERRORS}")
     _check_radius(comm_radius)
     if (
         next_obs.ndim != 3

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rllib_cohet.experiment import ExperimentError
+from rllib_cohet.settings import ExperimentError
 
 
 @dataclass

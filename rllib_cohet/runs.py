@@ -14,11 +14,9 @@ The metrics this package logs (README "Metrics"):
 
 - ``env_runners/team_episode_return_mean``: extrinsic episode return summed over agents;
 - ``env_runners/agent_mean_episode_return_mean``: the same divided by the number of agents;
-- ``learners/<agent>/intrinsic_reward_mean``: mean raw r_int per step (CoHet variants; also
-  logged as ``intrinsic_reward_raw_mean``);
+- ``learners/<agent>/intrinsic_reward_raw_mean``: mean raw r_int per step (CoHet variants);
 - ``learners/<agent>/intrinsic_reward_added_mean``: mean per step of the term added to the
-  reward (beta * r_int, or the percent-scaled r_int); runs from before that name have it as
-  ``weighted_intrinsic_reward_mean``, which is read instead;
+  reward (beta * r_int, or the percent-scaled r_int);
 - ``learners/<agent>/dynamics_loss``: the dynamics model f_i's loss (CoHet variants).
 """
 
@@ -39,12 +37,10 @@ AGENT_RETURN = "env_runners/agent_mean_episode_return_mean"
 ENV_STEPS = "num_env_steps_sampled_lifetime"
 ITERATION = "training_iteration"
 #: Per-agent learner metrics, averaged over agents by :meth:`Run.agent_mean`.
-INTRINSIC_REWARD = "intrinsic_reward_mean"  # raw r_int
+INTRINSIC_REWARD = "intrinsic_reward_raw_mean"  # raw r_int
 INTRINSIC_REWARD_ADDED = "intrinsic_reward_added_mean"  # the term added to the reward
 DYNAMICS_LOSS = "dynamics_loss"
 AGENT_METRICS = (INTRINSIC_REWARD, INTRINSIC_REWARD_ADDED, DYNAMICS_LOSS)
-#: Older names of per-agent metrics, read where a run lacks the current name.
-EARLIER_NAMES = {INTRINSIC_REWARD_ADDED: "weighted_intrinsic_reward_mean"}
 
 
 @dataclass
@@ -88,10 +84,7 @@ class Run:
         Missing metrics are all NaN (e.g. the intrinsic reward of a HetGPPO run).
         """
         if name in AGENT_METRICS:
-            values = self.agent_mean(name)
-            if name in EARLIER_NAMES and np.isnan(values).all():
-                values = self.agent_mean(EARLIER_NAMES[name])
-            return values
+            return self.agent_mean(name)
         return self.columns.get(name, np.full(self.rows, math.nan))
 
     @property

@@ -15,8 +15,10 @@ from typing import TYPE_CHECKING, Any
 
 from ray import tune
 
-from rllib_cohet.experiment import Experiment, ExperimentError
+from rllib_cohet.experiment import Experiment
 from rllib_cohet.progress import RunsProgress, train_progress
+from rllib_cohet.runs import INTRINSIC_REWARD
+from rllib_cohet.settings import ExperimentError
 
 if TYPE_CHECKING:
     from ray.rllib.algorithms.ppo import PPOConfig
@@ -53,9 +55,9 @@ class IterationLine(tune.Callback):
             else "(no episode ended this iteration)"
         )
         r_int = [
-            m["intrinsic_reward_mean"]
+            m[INTRINSIC_REWARD]
             for m in result.get("learners", {}).values()
-            if isinstance(m, dict) and "intrinsic_reward_mean" in m
+            if isinstance(m, dict) and INTRINSIC_REWARD in m
         ]
         r_int_text = f"  r_int {sum(r_int) / len(r_int):8.4f}" if r_int else ""
         steps = int(runners.get("num_env_steps_sampled_lifetime", 0))

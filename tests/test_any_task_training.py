@@ -38,7 +38,7 @@ def test_one_small_iteration_outside_the_paper(ray_session, scenario, n_agents, 
     learners = result["learners"]
     assert all(np.isfinite(learners[a]["policy_loss"]) for a in agents)
     if variant == "cohet_team":
-        assert all(np.isfinite(learners[a]["intrinsic_reward_mean"]) for a in agents)
+        assert all(np.isfinite(learners[a]["intrinsic_reward_raw_mean"]) for a in agents)
     algo.stop()
 
 

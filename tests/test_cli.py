@@ -72,11 +72,12 @@ def test_tensorboard_events_hold_the_per_agent_cohet_metrics(smoke_run):
     events = EventAccumulator(str(trial)).Reload()
     tags = set(events.Tags()["scalars"])
     for k in range(4):
-        for name in ("intrinsic_reward_mean", "weighted_intrinsic_reward_mean",
-                     "intrinsic_reward_raw_mean", "intrinsic_reward_added_mean",
+        for name in ("intrinsic_reward_raw_mean", "intrinsic_reward_added_mean",
                      "extrinsic_reward_mean", "dynamics_loss"):
             assert f"ray/tune/learners/agent_{k}/{name}" in tags
-    (r_int,) = events.Scalars("ray/tune/learners/agent_0/intrinsic_reward_mean")
+        for old in ("intrinsic_reward_mean", "weighted_intrinsic_reward_mean"):  # one name each
+            assert f"ray/tune/learners/agent_{k}/{old}" not in tags
+    (r_int,) = events.Scalars("ray/tune/learners/agent_0/intrinsic_reward_raw_mean")
     assert r_int.value < 0  # r_int is minus a prediction error
     assert "ray/tune/env_runners/team_episode_return_mean" in tags
 
@@ -146,8 +147,10 @@ BAD_FILES = {
     "unknown intrinsic key": (
         _experiment(intrinsic__bta=0.1),
         "unknown key intrinsic.bta in intrinsic; did you mean intrinsic.beta?"),
-    "unknown key of an older file": (_experiment(cohet__bta=0.1),
-                                     "unknown key cohet.bta in cohet; did you mean cohet.beta?"),
+    "key of the old layout": (_experiment(cohet__beta=0.1),
+                              "cohet.beta is this project's old layout; use intrinsic.beta"),
+    "unknown key of the old layout": (_experiment(cohet__bta=0.1),
+                                      "cohet: is this project's old layout; its keys are now"),
     "unknown checkpoint key": (_experiment(checkpoint_config={"num_to_kep": 2}),
                                "did you mean checkpoint_config.num_to_keep?"),
     "legacy num_sgd_iter": (_experiment(config__num_sgd_iter=10),
@@ -263,8 +266,9 @@ def test_bad_experiment_file_exits_2_with_the_fix(case, tmp_path, capsys, monkey
         (["--set", "config.lr=[1, 2"], "invalid YAML"),
         (["--set", "config.num_sgd_iter=3"], "use config.num_epochs"),
         (["--set", "intrinsic.beta=-1"], "intrinsic.beta must be a number >= 0, got -1"),
-        (["--set", "cohet.beta=-1"], "intrinsic.beta must be a number >= 0, got -1"),
-        (["--set", "cohet.beta_mode=pct"], "intrinsic.beta_mode must be one of"),
+        (["--set", "cohet.beta=0.1"], "--set: cohet.beta is this project's old layout; use "
+                                      "intrinsic.beta"),
+        (["--set", "intrinsic.beta_mode=pct"], "intrinsic.beta_mode must be one of"),
         (["--set", "intrinsic.dynamics_loss_dims=[0, 99]"],
          "intrinsic.dynamics_loss_dims [0, 99]"),
         (["--stop", "{training_iteration: 1}"], "--stop is not valid JSON"),

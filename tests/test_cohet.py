@@ -64,12 +64,12 @@ def test_dynamics_loss_falls_and_metrics_are_reported(ray_session):
     losses = [r["learners"]["agent_1"]["dynamics_loss"] for r in results]
     assert losses[-1] < 0.8 * losses[0]
     learner = results[-1]["learners"]["agent_1"]
-    for key in ("intrinsic_reward_mean", "weighted_intrinsic_reward_mean",
+    for key in ("intrinsic_reward_raw_mean", "intrinsic_reward_added_mean",
                 "extrinsic_reward_mean", "dynamics_loss"):
         assert np.isfinite(learner[key])
-    assert learner["intrinsic_reward_mean"] < 0
-    assert learner["weighted_intrinsic_reward_mean"] == pytest.approx(
-        0.05 * learner["intrinsic_reward_mean"], rel=1e-5)
+    assert learner["intrinsic_reward_raw_mean"] < 0
+    assert learner["intrinsic_reward_added_mean"] == pytest.approx(
+        0.05 * learner["intrinsic_reward_raw_mean"], rel=1e-5)
     # the reported episode return stays extrinsic: it matches the summed env rewards
     runners = results[-1]["env_runners"]
     assert runners["team_episode_return_mean"] == pytest.approx(runners["episode_return_mean"])
@@ -121,7 +121,7 @@ def test_one_agent_team_has_no_neighbours_so_no_intrinsic_reward(ray_session):
         result = algo.train()
         algo.stop()
         assert "agent_1" not in result["learners"]
-        r_int[variant] = result["learners"]["agent_0"]["intrinsic_reward_mean"]
+        r_int[variant] = result["learners"]["agent_0"]["intrinsic_reward_raw_mean"]
     assert r_int["cohet_team"] == 0.0
     assert r_int["cohet_self"] < 0.0
 
@@ -247,8 +247,8 @@ def test_percent_metrics_log_raw_and_added_terms(ray_session):
     algo.stop()
     raw, added = learner["intrinsic_reward_raw_mean"], learner["intrinsic_reward_added_mean"]
     assert raw < 0 and added < 0 and added != pytest.approx(20.0 * raw)
-    assert learner["intrinsic_reward_mean"] == raw
-    assert learner["weighted_intrinsic_reward_mean"] == added
+    assert "intrinsic_reward_mean" not in learner  # one name per value
+    assert "weighted_intrinsic_reward_mean" not in learner
     assert np.isfinite(learner["extrinsic_reward_mean"])
 
 

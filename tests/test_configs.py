@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import inspect
 import itertools
+import re
 from pathlib import Path
 
 import pytest
 
-from rllib_cohet.experiment import ExperimentError, build_config, load_experiment, schema
+from rllib_cohet.experiment import build_config, load_experiment, schema
 from rllib_cohet.experiment.yaml_io import apply_override, parse_yaml
+from rllib_cohet.settings import ExperimentError
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 SCENARIO_OF_FILE = {
@@ -156,7 +158,7 @@ def test_smoke_config_trains_one_iteration(ray_session):
     assert result["training_iteration"] == 1
     assert result["env_runners"]["num_env_steps_sampled_lifetime"] == 200
     assert result["env_runners"]["num_episodes"] == 4  # 4 sub-envs x 50-step episodes
-    assert "intrinsic_reward_mean" in result["learners"]["agent_0"]  # cohet_team
+    assert "intrinsic_reward_raw_mean" in result["learners"]["agent_0"]  # cohet_team
 
 
 # ---------------------------------------------------------------- schema vs RLlib
@@ -194,25 +196,36 @@ def test_every_setting_has_one_owner_a_default_and_a_source():
         assert all(section.specs()[k].accepts(v) or v is None for k, v in defaults.items())
 
 
-def test_old_keys_still_load_where_they_live_now(tmp_path: Path):
+@pytest.mark.parametrize(("body", "shown"), [
+    ("  cohet: {beta: 0.2}\n", "cohet.beta is this project's old layout; use intrinsic.beta"),
+    ("  cohet: {variant: cohet_self}\n", "cohet.variant is this project's old layout; use variant"),
+    ("  cohet: {policy: ippo}\n", "cohet.policy is this project's old layout; use policy.name"),
+    ("  cohet: {max_steps: 50}\n", "use environment.max_steps"),
+    ("  cohet: {model_config: {z_dim: 8}}\n", "use policy.model_config"),
+    ("  cohet: {}\n", "cohet: is this project's old layout; its keys are now variant: and"),
+    ("  config: {seed: 3}\n", "config.seed is this project's old layout; use runner.seed"),
+    ("  config: {restart_failed_env_runners: false}\n",
+     "use fault_tolerance.restart_failed_env_runners"),
+])
+def test_old_layout_is_refused_naming_the_new_key(tmp_path: Path, body: str, shown: str):
     old = tmp_path / "old.yaml"
-    old.write_text("old:\n  env: sampling\n  run: PPO\n  config: {seed: 3, "
-                   "num_envs_per_env_runner: 4, restart_failed_env_runners: false}\n"
-                   "  cohet: {variant: cohet_self, beta: 0.2, max_steps: 50, "
-                   "model_config: {z_dim: 8}, policy: ippo}\n")
-    exp = load_experiment(old, ["cohet.dynamics_lr=0.01"])
-    s = exp.settings
-    assert (s.variant, s.policy.name, s.intrinsic.beta, s.intrinsic.dynamics_lr) == (
-        "cohet_self", "ippo", 0.2, 0.01)
-    assert (s.runner.seed, s.runner.num_envs_per_env_runner, s.environment.max_steps) == (3, 4, 50)
-    assert s.fault_tolerance.restart_failed_env_runners is False
-    assert s.policy.model_config == {"z_dim": 8}
-    assert load_experiment(old, ["intrinsic.beta=0.1"]).settings.intrinsic.beta == 0.1
-    both = tmp_path / "both.yaml"
-    both.write_text("b:\n  env: sampling\n  run: PPO\n  variant: cohet_team\n"
-                    "  cohet: {beta: 0.2}\n  intrinsic: {beta: 0.1}\n")
-    with pytest.raises(ExperimentError, match="cohet.beta and intrinsic.beta are the same"):
-        load_experiment(both)
+    old.write_text("old:\n  env: sampling\n  run: PPO\n" + body)
+    with pytest.raises(ExperimentError, match=f"^{re.escape(str(old))}: .*{re.escape(shown)}"):
+        load_experiment(old)
+
+
+def test_old_layout_is_refused_in_a_base_and_in_set(tmp_path: Path):
+    (tmp_path / "b.yaml").write_text("run: PPO\nconfig: {num_envs_per_env_runner: 4}\n")
+    (tmp_path / "e.yaml").write_text("e:\n  base: b.yaml\n  env: sampling\n")
+    with pytest.raises(ExperimentError, match=f"^{tmp_path / 'b.yaml'}: config."
+                       "num_envs_per_env_runner is this project's old layout; use runner."):
+        load_experiment(tmp_path / "e.yaml")
+    (tmp_path / "b.yaml").write_text("run: PPO\n")
+    with pytest.raises(ExperimentError, match="^--set: cohet.dynamics_lr is this project's old "
+                       "layout; use intrinsic.dynamics_lr$"):
+        load_experiment(tmp_path / "e.yaml", ["cohet.dynamics_lr=0.01"])
+    exp = load_experiment(tmp_path / "e.yaml", ["variant=cohet_team", "intrinsic.dynamics_lr=0.01"])
+    assert exp.settings.intrinsic.dynamics_lr == 0.01
 
 
 def test_empty_file_says_it_is_empty(tmp_path: Path):

@@ -15,7 +15,6 @@ import pytest
 from trial_files import write_trial
 
 from rllib_cohet.beta_search import BetaResult, check_betas, param_space, summary, write_csv
-from rllib_cohet.experiment import ExperimentError
 from rllib_cohet.plots import plot_learning_curves, plot_metric, seed_band
 from rllib_cohet.runs import (
     AGENT_RETURN,
@@ -27,6 +26,7 @@ from rllib_cohet.runs import (
     find_runs,
     read_run,
 )
+from rllib_cohet.settings import ExperimentError
 
 NAN = math.nan
 ROOT = Path(__file__).resolve().parent.parent
@@ -49,13 +49,9 @@ def test_read_run_labels_and_final_values(tmp_path: Path):
     r_int = run.metric(INTRINSIC_REWARD)
     np.testing.assert_allclose(r_int, [-2.0, -0.5, NAN, -0.2, -0.3, -0.1, -0.2])
     assert run.final(INTRINSIC_REWARD) == pytest.approx((-0.3 - 0.1 - 0.2) / 3)
-    # The added term (here beta * r_int), and under its earlier name in an older run.
+    # The added term (here beta * r_int).
     np.testing.assert_allclose(run.metric(INTRINSIC_REWARD_ADDED), 0.05 * r_int)
     assert run.cohet == {"beta": 0.05, "beta_mode": "plain"}
-    old = read_run(write_trial(tmp_path / "exp" / "old", "cohet_team", 0, [1.0, 2.0],
-                               ([-1.0, -0.5], [-3.0, -0.5]),
-                               added_name="weighted_intrinsic_reward_mean"))
-    np.testing.assert_allclose(old.metric(INTRINSIC_REWARD_ADDED), [-0.1, -0.025])
     # Only agent_0 logs a dynamics loss here; __all_modules__ is not an agent.
     np.testing.assert_allclose(run.metric(DYNAMICS_LOSS), 1.0 / np.arange(1, 8))
     assert "config/lr" not in run.columns

@@ -10,7 +10,7 @@ from ray.rllib.utils.pre_checks.env import check_multiagent_environments
 
 from rllib_cohet.envs import SCENARIOS, VmasConfig, VmasMultiAgentEnv
 from rllib_cohet.envs.scenario_probe import probe_scenario
-from rllib_cohet.envs.scenarios import PAPER_SCENARIOS, check_scenario_kwargs, valid_scenario_kwargs
+from rllib_cohet.envs.scenarios import check_scenario_kwargs, valid_scenario_kwargs
 
 # Default agent counts and scenario obs sizes of VMAS 1.5.2 (docs/design.md).
 EXPECTED = {
@@ -28,8 +28,8 @@ def _n_agents(scenario, **kwargs):
 
 
 def test_every_paper_scenario_is_a_vmas_scenario_and_its_agents_come_from_it():
-    assert set(PAPER_SCENARIOS) == set(EXPECTED) and set(PAPER_SCENARIOS) <= set(SCENARIOS)
-    counts = {s: _n_agents(s) for s in PAPER_SCENARIOS if s != "sampling"}  # sampling: slow
+    assert set(EXPECTED) <= set(SCENARIOS)  # the paper's six scenarios
+    counts = {s: _n_agents(s) for s in EXPECTED if s != "sampling"}  # sampling: slow
     assert counts == {s: n for s, (n, _) in EXPECTED.items() if s != "sampling"}
     assert _n_agents("navigation", n_agents=7) == 7
 

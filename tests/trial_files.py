@@ -24,8 +24,7 @@ from rllib_cohet.runs import (
 BETA = 0.05
 
 
-def _result(i: int, team: float, r_int: tuple[list[float], list[float]] | None,
-            added_name: str = INTRINSIC_REWARD_ADDED) -> dict:
+def _result(i: int, team: float, r_int: tuple[list[float], list[float]] | None) -> dict:
     result: dict = {"training_iteration": i + 1, ENV_STEPS: 6000 * (i + 1),
                     "config": {"lr": 1.0}, "env_runners": {"num_episodes": 0}}
     if team == team:
@@ -33,15 +32,16 @@ def _result(i: int, team: float, r_int: tuple[list[float], list[float]] | None,
                                       AGENT_RETURN.split("/")[1]: team / 2})
     if r_int:
         result["learners"] = {
-            "agent_0": {INTRINSIC_REWARD: r_int[0][i], added_name: BETA * r_int[0][i],
+            "agent_0": {INTRINSIC_REWARD: r_int[0][i], INTRINSIC_REWARD_ADDED: BETA * r_int[0][i],
                         DYNAMICS_LOSS: 1.0 / (i + 1)},
-            "agent_1": {INTRINSIC_REWARD: r_int[1][i], added_name: BETA * r_int[1][i]},
+            "agent_1": {INTRINSIC_REWARD: r_int[1][i],
+                        INTRINSIC_REWARD_ADDED: BETA * r_int[1][i]},
             "__all_modules__": {"x": 99.0},
         }
         for k in (0, 1):  # a NaN r_int: the agent logged nothing that iteration
             if r_int[k][i] != r_int[k][i]:
                 del result["learners"][f"agent_{k}"][INTRINSIC_REWARD]
-                del result["learners"][f"agent_{k}"][added_name]
+                del result["learners"][f"agent_{k}"][INTRINSIC_REWARD_ADDED]
     return result
 
 
@@ -57,15 +57,13 @@ def _flat(result: dict, prefix: str = "") -> dict:
 
 def write_trial(folder: Path, variant: str, seed: int, team: list[float],
                 r_int: tuple[list[float], list[float]] | None = None,
-                scenario: str = "sampling",
-                added_name: str = INTRINSIC_REWARD_ADDED) -> Path:
+                scenario: str = "sampling") -> Path:
     """A Tune trial folder: 2 agents, one result per iteration, 6000 env steps each.
 
-    A CoHet trial (``r_int`` given) also logs the added term ``BETA * r_int`` under
-    ``added_name`` (an earlier run: ``weighted_intrinsic_reward_mean``).
+    A CoHet trial (``r_int`` given) also logs the added term ``BETA * r_int``.
     """
     folder.mkdir(parents=True)
-    results = [_result(i, t, r_int, added_name) for i, t in enumerate(team)]
+    results = [_result(i, t, r_int) for i, t in enumerate(team)]
     (folder / "result.json").write_text("".join(json.dumps(r) + "\n" for r in results))
     flat = [_flat(r) for r in results]
     with (folder / "progress.csv").open("w", newline="") as f:

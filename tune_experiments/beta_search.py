@@ -30,8 +30,9 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # a checkout without pip install
 
-from rllib_cohet.experiment import ExperimentError, build_config, load_experiment  # noqa: E402
+from rllib_cohet.experiment import build_config, load_experiment  # noqa: E402
 from rllib_cohet.process_setup import setup_process  # noqa: E402
+from rllib_cohet.settings import ExperimentError  # noqa: E402
 
 
 def _args(argv: list[str] | None) -> argparse.Namespace:

@@ -24,9 +24,7 @@ be exactly the last row of each block).
 
 Metrics per agent, means per step over the real (non-bootstrap) rows:
 ``intrinsic_reward_raw_mean`` (r_int), ``intrinsic_reward_added_mean`` (the term added to
-the reward: beta * r_int, or the percent-scaled r_int), ``extrinsic_reward_mean`` (r_ext);
-and, under their earlier names, ``intrinsic_reward_mean`` (= raw) and
-``weighted_intrinsic_reward_mean`` (= added).
+the reward: beta * r_int, or the percent-scaled r_int), ``extrinsic_reward_mean`` (r_ext).
 """
 
 from __future__ import annotations
@@ -163,9 +161,7 @@ class CoHetIntrinsicReward(ConnectorV2):
                 metrics.log_value((aid, "extrinsic_reward_mean"),
                                   float((r_ext_k * real).sum() / n_real), window=1)
                 for name, value in (("intrinsic_reward_raw_mean", raw),
-                                    ("intrinsic_reward_added_mean", term),
-                                    ("intrinsic_reward_mean", raw),
-                                    ("weighted_intrinsic_reward_mean", term)):
+                                    ("intrinsic_reward_added_mean", term)):
                     metrics.log_value((aid, name), value, window=1)
             b[Columns.REWARDS] = r_ext_k + added[k].to(r_ext_k.dtype)
         batch[DYNAMICS_MODULE_ID] = {DYN_INPUT: x, DYN_TARGET: o_next, Columns.LOSS_MASK: real}

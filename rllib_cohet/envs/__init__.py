@@ -2,12 +2,11 @@
 
 from rllib_cohet.envs.obs_layout import ObsLayout
 from rllib_cohet.envs.scenarios import SCENARIOS
-from rllib_cohet.envs.vmas_batch import DEFAULT_MAX_STEPS, VmasBatch, VmasConfig
+from rllib_cohet.envs.vmas_batch import VmasBatch, VmasConfig
 from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
 from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
 
 __all__ = [
-    "DEFAULT_MAX_STEPS",
     "SCENARIOS",
     "ObsLayout",
     "VmasBatch",

@@ -31,12 +31,6 @@ from vmas.simulator.scenario import BaseScenario
 
 from rllib_cohet.envs.joint_passage_scenario import JointPassageScenario
 
-#: The paper's six scenarios (heterogeneity presets and communication radii exist for these).
-PAPER_SCENARIOS: tuple[str, ...] = (
-    "flocking", "navigation", "reverse_transport", "sampling", "joint_passage",
-    "mpe/simple_spread",
-)
-
 #: Every scenario VMAS ships, by VMAS's own lists (MPE under ``mpe/``, debug under ``debug/``).
 SCENARIOS: tuple[str, ...] = (
     *vmas.scenarios,

@@ -22,9 +22,6 @@ from rllib_cohet.envs.obs_layout import ObsLayout
 from rllib_cohet.envs.scenarios import check_scenario_kwargs, scenario_to_build
 from rllib_cohet.settings import EnvSettings
 
-#: The paper's episode length.
-DEFAULT_MAX_STEPS: int = EnvSettings.defaults()["max_steps"]
-
 
 class VmasConfig(EnvSettings):
     """What defines a VMAS env: :class:`~rllib_cohet.settings.EnvSettings` (the ``env_config``

@@ -11,24 +11,24 @@ One file, one experiment::
         checkpoint_frequency: 50
         checkpoint_at_end: true
         num_to_keep: 3
-      config:                          # RLlib new-stack PPOConfig keys
+      config:                          # PPO's keys (PPOConfig.training, RLlib's names)
         lr: 5.0e-5
         lambda: 0.9                    # or lambda_
         train_batch_size_per_learner: 6000
+      runner:                          # sampling and resources
         num_env_runners: 0
         seed: 0
-      cohet:                           # this plugin's own settings
-        variant: cohet_team            # hetgppo | ippo | cohet_team | cohet_self
+      variant: cohet_team              # hetgppo | ippo | cohet_team | cohet_self
+      intrinsic:                       # CoHet's intrinsic reward (rllib_cohet.settings)
         beta: 0.05
 
-Valid keys, their types and the legacy keys we refuse: :mod:`.schema`. Composition rules:
-:mod:`.yaml_io`. ``load_experiment`` reads and validates a file without importing Ray;
-``build_config`` turns the result into a ``PPOConfig`` through
-:func:`rllib_cohet.config.build_ppo_config`. Every user error is an ``ExperimentError``.
+Valid keys, their types and the legacy keys we refuse: :mod:`.schema`; the sections' keys:
+:mod:`rllib_cohet.settings`. Composition rules: :mod:`.yaml_io`. :mod:`.loading`:
+``load_experiment`` reads and validates a file without importing Ray; ``build_config`` turns
+the result into a ``PPOConfig`` through :func:`rllib_cohet.config.build_ppo_config`. Every
+user error is a :class:`rllib_cohet.settings.ExperimentError`.
 """
 
-from rllib_cohet.experiment.build import build_config
-from rllib_cohet.experiment.errors import ExperimentError
-from rllib_cohet.experiment.settings import Experiment, load_experiment
+from rllib_cohet.experiment.loading import Experiment, build_config, load_experiment
 
-__all__ = ["Experiment", "ExperimentError", "build_config", "load_experiment"]
+__all__ = ["Experiment", "build_config", "load_experiment"]

@@ -4,7 +4,8 @@ The settings sections (``environment:``, ``policy:``, ``intrinsic:``, ``runner:`
 ``fault_tolerance:``, ``config:``) are the classes of :mod:`rllib_cohet.settings`, which
 hold their keys, defaults and accepted values. Here: the experiment's own keys, Tune's
 ``checkpoint_config:`` and ``stop:``, legacy RLlib keys (each naming its new-stack
-replacement), and where keys of older files of this project live now (:func:`moved_key`).
+replacement), and the keys of this project's old file layout (:func:`old_layout_key`), each
+refused with its new name.
 Pure Python: nothing here imports Ray or torch.
 """
 
@@ -45,29 +46,25 @@ SUPPORTED_RUN = "PPO"
 OLD_PLUGIN_BLOCK = "cohet"
 
 
-def _moves() -> dict[tuple[str, str], tuple[str, ...]]:
-    """(old block, old key) -> the key's path now. Older files keep loading."""
-    moves: dict[tuple[str, str], tuple[str, ...]] = {
-        (OLD_PLUGIN_BLOCK, "variant"): ("variant",),
-        (OLD_PLUGIN_BLOCK, "policy"): ("policy", "name"),
-    }
-    for section in (EnvSettings, IntrinsicSettings, PolicySettings, RunnerSettings):
-        for key in section.specs():
-            moves.setdefault((OLD_PLUGIN_BLOCK, key), (section.SECTION, key))
-    for section in (RunnerSettings, FaultToleranceSettings):  # were RLlib config: keys
-        for key in section.specs():
-            moves[("config", key)] = (section.SECTION, key)
-    return moves
+def old_layout_key(block: str, key: str) -> str | None:
+    """Where a key of this project's old file layout lives now, ``None`` if it is not one.
 
-
-MOVED: dict[tuple[str, str], tuple[str, ...]] = _moves()
-
-
-def moved_key(path: list[str]) -> list[str]:
-    """A dotted key path of an older file (``cohet.beta``) as it is now (``intrinsic.beta``)."""
-    if len(path) >= 2 and tuple(path[:2]) in MOVED:
-        return [*MOVED[tuple(path[:2])], *path[2:]]
-    return path
+    The old layout had the plugin's settings in a ``cohet:`` block (``cohet.beta`` is now
+    ``intrinsic.beta``) and the runner's and fault tolerance's keys in ``config:``
+    (``config.seed`` is now ``runner.seed``). Such a file is refused with the new key's name
+    (:func:`rllib_cohet.experiment.loading.load_experiment`), not moved silently.
+    """
+    if block == OLD_PLUGIN_BLOCK:
+        if key in ("variant", "policy"):
+            return {"variant": "variant", "policy": "policy.name"}[key]
+        for section in (EnvSettings, IntrinsicSettings, PolicySettings, RunnerSettings):
+            if key in section.specs():
+                return f"{section.SECTION}.{key}"
+    if block == "config":
+        for section in (RunnerSettings, FaultToleranceSettings):
+            if key in section.specs():
+                return f"{section.SECTION}.{key}"
+    return None
 
 
 #: ``lambda`` is RLlib's own dict spelling (``PPOConfig.to_dict()``, the old tuned

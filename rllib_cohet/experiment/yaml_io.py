@@ -23,7 +23,7 @@ from typing import Any
 
 import yaml
 
-from rllib_cohet.experiment.errors import ExperimentError
+from rllib_cohet.settings import ExperimentError
 
 #: YAML 1.2 floats, including ``1e-4`` and ``5E3`` (PyYAML needs ``1.0e-4``).
 _FLOAT_RE = re.compile(
@@ -98,7 +98,7 @@ def resolve_base(body: dict[str, Any], origin: Path, chain: tuple[Path, ...] = (
         body: One experiment body, possibly with a ``base`` key.
         origin: The file ``body`` came from (relative base paths start from its folder).
         chain: Files already being included (to refuse cycles).
-        prepare: Applied to each base body read (e.g. renaming older keys) before merging.
+        prepare: Applied to each base body read (e.g. refusing old keys) before merging.
     """
     if BASE_KEY not in body:
         return body
@@ -135,11 +135,8 @@ def merge(base: dict[str, Any], over: dict[str, Any], top: bool = True) -> dict[
     return out
 
 
-def apply_override(body: dict[str, Any], assignment: str,
-                   rename: Callable[[list[str]], list[str]] | None = None) -> None:
+def apply_override(body: dict[str, Any], assignment: str) -> None:
     """Applies one ``--set key.path=value`` to ``body`` in place.
-
-    ``rename`` maps the dotted key's parts first (e.g. an older file's key to its place now).
 
     The value is parsed as YAML (``1e-4`` a float, ``true`` a bool, ``[64, 64]`` a list,
     ``null`` None); missing intermediate mappings are created. Whether the key is valid is
@@ -158,8 +155,6 @@ def apply_override(body: dict[str, Any], assignment: str,
     if not raw.strip():
         raise ExperimentError(f"--set {assignment!r}: no value after '=' (use null for None)")
     value = parse_yaml(raw, f"--set {assignment!r}")
-    if rename is not None:
-        parts = rename(parts)
     node = body
     for depth, part in enumerate(parts[:-1]):
         child = node.setdefault(part, {})

@@ -1,11 +1,12 @@
-"""Stage 1: experiment YAML -> validated :class:`Experiment` (pure Python, instant).
+"""Loading an experiment file: YAML -> validated :class:`Experiment` -> ``PPOConfig``.
 
-:func:`load_experiment` checks the file shape, resolves ``base:`` includes, applies
-``--set`` / ``--stop`` / ``--checkpoint-freq``, and checks every key against
-:mod:`rllib_cohet.experiment.schema` (unknown keys with the closest valid key, legacy RLlib
-keys with their new-stack name, types), and ``run: PPO``. Stage 2, the build, is
-:mod:`rllib_cohet.experiment.build`. Every error is an :class:`ExperimentError` with a
-one-line message naming the key. Nothing here imports Ray.
+Stage 1, :func:`load_experiment` (pure Python, instant): checks the file shape, resolves
+``base:`` includes, applies ``--set`` / ``--stop`` / ``--checkpoint-freq``, and checks every
+key against :mod:`rllib_cohet.experiment.schema` (unknown keys with the closest valid key,
+legacy RLlib keys and keys of this project's old layout with their new name, types), and
+``run: PPO``. Stage 2, :func:`build_config`, imports RLlib (it does not start Ray) and calls
+:func:`rllib_cohet.config.build_ppo_config`. Every error is an :class:`ExperimentError` with
+a one-line message naming the key (stage 2's prefixed with the file).
 """
 
 from __future__ import annotations
@@ -15,12 +16,14 @@ import json
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rllib_cohet.experiment import schema
-from rllib_cohet.experiment.errors import ExperimentError
 from rllib_cohet.experiment.yaml_io import BASE_KEY, apply_override, read_yaml, resolve_base
-from rllib_cohet.settings import PPOSettings, RunSettings, check_keys
+from rllib_cohet.settings import ExperimentError, PPOSettings, RunSettings, check_keys
+
+if TYPE_CHECKING:
+    from ray.rllib.algorithms.ppo import PPOConfig
 
 _NAME_RE = re.compile(r"[A-Za-z0-9_.-]+")
 
@@ -99,9 +102,10 @@ def load_experiment(
         )
     if not isinstance(body, dict):
         raise ExperimentError(f"{path}: experiment {name!r} must map to a mapping of settings")
-    body = resolve_base(move_old_keys(body, path), path, prepare=move_old_keys)
+    body = resolve_base(refuse_old_layout(body, path), path, prepare=refuse_old_layout)
     for assignment in overrides:
-        apply_override(body, assignment, rename=schema.moved_key)
+        apply_override(body, assignment)
+    refuse_old_layout(body, "--set")  # the file's own keys are checked above
     if stop is not None:
         body["stop"] = _parse_stop_json(stop)
     if checkpoint_freq is not None:
@@ -124,38 +128,27 @@ def _parse_stop_json(text: str) -> dict[str, Any]:
     return stop
 
 
-def move_old_keys(body: dict[str, Any], origin: Path) -> dict[str, Any]:
-    """``body`` with the keys of older files (``cohet.beta``, ``config.seed``) where they
-    live now (``intrinsic.beta``, ``runner.seed``; see :func:`.schema.moved_key`)."""
-    out = dict(body)
-    old = out.pop(schema.OLD_PLUGIN_BLOCK, None) or {}
-    if not isinstance(old, dict):
-        raise ExperimentError(f"{origin}: {schema.OLD_PLUGIN_BLOCK} must be a mapping")
-    moves = [(schema.OLD_PLUGIN_BLOCK, k, v) for k, v in old.items()]
-    if isinstance(out.get("config"), dict):
-        out["config"] = dict(out["config"])
-        moves += [("config", k, out["config"].pop(k)) for k in list(out["config"])
-                  if ("config", k) in schema.MOVED]
-    for block, key, value in moves:
-        path = schema.moved_key([block, key])
-        if path == [block, key]:
-            raise ExperimentError(f"{origin}: {_unknown_old_key(block, key)}")
-        node = out
-        for part in path[:-1]:
-            node[part] = dict(node.get(part) or {})
-            node = node[part]
-        if path[-1] in node:
-            raise ExperimentError(f"{origin}: {block}.{key} and {'.'.join(path)} are the same "
-                                  f"setting; give one")
-        node[path[-1]] = value
-    return out
+def refuse_old_layout(body: dict[str, Any], origin: Path | str) -> dict[str, Any]:
+    """``body`` unchanged, unless it has a key of this project's old layout (``cohet.beta``,
+    ``config.seed``; :func:`.schema.old_layout_key`).
 
-
-def _unknown_old_key(block: str, key: str) -> str:
-    valid = [k for b, k in schema.MOVED if b == block]
-    match = difflib.get_close_matches(key, valid, n=1, cutoff=0.6)
-    hint = f"did you mean {block}.{match[0]}?" if match else f"valid keys: {sorted(valid)}"
-    return f"unknown key {block}.{key} in {block}; {hint}"
+    Raises:
+        ExperimentError: The first such key, naming where it lives now.
+    """
+    old = body.get(schema.OLD_PLUGIN_BLOCK)
+    config = body.get("config")
+    keys = [(schema.OLD_PLUGIN_BLOCK, k) for k in old] if isinstance(old, dict) else []
+    keys += [("config", k) for k in config] if isinstance(config, dict) else []
+    for block, key in keys:
+        new = schema.old_layout_key(block, key)
+        if new is not None:
+            raise ExperimentError(f"{origin}: {block}.{key} is this project's old layout; "
+                                  f"use {new}")
+    if schema.OLD_PLUGIN_BLOCK in body:
+        raise ExperimentError(
+            f"{origin}: {schema.OLD_PLUGIN_BLOCK}: is this project's old layout; its keys are "
+            f"now variant: and the sections {[s.SECTION for s in RunSettings.SECTIONS.values()]}")
+    return body
 
 
 def _validate(name: str, body: dict[str, Any], source: str) -> Experiment:
@@ -204,3 +197,35 @@ def _check_stop(stop: dict[str, Any]) -> None:
             raise ExperimentError(f"unknown stop criterion stop.{key}; {hint}")
         if not schema.number(0).accepts(value):
             raise ExperimentError(f"stop.{key} must be a number >= 0, got {value!r}")
+
+
+def build_config(exp: Experiment) -> PPOConfig:
+    """Builds and validates the ``PPOConfig`` of ``exp`` (imports RLlib; Ray is not started).
+
+    Raises:
+        ExperimentError: Any bad setting, prefixed with the file.
+    """
+    from rllib_cohet.config import build_ppo_config
+
+    try:
+        config = build_ppo_config(exp.settings)  # builds the scenario once: kwargs, traits
+        config.validate()
+    except ExperimentError as e:
+        raise ExperimentError(f"{exp.source}: {e}") from None
+    except (ValueError, TypeError, KeyError) as e:
+        message = " ".join(str(e).split())  # RLlib's messages span lines
+        if "total_train_batch_size" in message:
+            message += _batch_hint(exp)
+        raise ExperimentError(f"{exp.source}: {message}") from None
+    return config
+
+
+def _batch_hint(exp: Experiment) -> str:
+    """What to change when RLlib cannot sample the train batch in whole env steps."""
+    runner = exp.settings.runner
+    step = runner.num_envs_per_env_runner * max(1, runner.num_env_runners)
+    return (
+        f" (Here rollout_fragment_length is derived: make config.train_batch_size_per_learner "
+        f"a multiple of runner.num_envs_per_env_runner x max(1, runner.num_env_runners) "
+        f"= {step}.)"
+    )
