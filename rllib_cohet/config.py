@@ -30,14 +30,9 @@ from rllib_cohet.learners.cohet_learner import COHET_LEARNERS
 from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID, CoHetDynamicsModule
-from rllib_cohet.rl_modules.hetgppo_agent_module import (
-    HETGPPO_DEFAULTS,
-    HetGPPOAgentModule,
-    IPPOAgentModule,
-    check_model_config,
-)
+from rllib_cohet.rl_modules.hetgppo_agent_module import HetGPPOAgentModule, IPPOAgentModule
 from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule, IPPOMultiRLModule
-from rllib_cohet.settings import INTRINSIC_VARIANTS, ExperimentError, RunSettings
+from rllib_cohet.settings import INTRINSIC_VARIANTS, ExperimentError, HetGPPOSettings, RunSettings
 
 
 @dataclass(frozen=True)
@@ -50,7 +45,9 @@ class PolicyParts:
         learner: The PPO learner class.
         model_keys: The ``model_config`` keys the agent module reads.
         joint: Whether one joint forward runs all agents (the modules get the agent order
-            and the observation layout, and :func:`check_model_config` checks their keys).
+            and the observation layout; their ``model_config`` is
+            :class:`~rllib_cohet.settings.HetGPPOSettings`, checked with the run's settings:
+            :data:`~rllib_cohet.settings.HETGPPO_POLICIES` names these policies).
         communicates: Whether the agents exchange messages (the modules get
             ``comm_radius``).
     """
@@ -63,7 +60,7 @@ class PolicyParts:
     communicates: bool
 
 
-_HETGPPO_KEYS = tuple(HETGPPO_DEFAULTS)
+_HETGPPO_KEYS = tuple(HetGPPOSettings.specs())
 _MLP_KEYS = tuple(f.name for f in dataclasses.fields(DefaultModelConfig))
 
 #: The policies. "hetgppo": per-agent GNN policies (Eq. 1) run jointly, with aligned
@@ -163,15 +160,13 @@ def _parts(run: RunSettings) -> PolicyParts:
     if not (parts.communicates or run.intrinsic) and run.policy.comm_radius is not None:
         raise ExperimentError(f"policy.comm_radius has no effect with variant {run.variant!r} "
                               f"(its agents do not communicate); remove it")
-    for key in run.policy.model_config:
+    for key in run.policy.model_config:  # HetGPPO's: checked already (RunSettings.network)
         if key not in parts.model_keys:
             match = difflib.get_close_matches(key, parts.model_keys, n=1)
             hint = f"did you mean {match[0]!r}?" if match else f"valid: {list(parts.model_keys)}"
             raise ExperimentError(
                 f"unknown key policy.model_config.{key} for the {run.policy.name} "
                 f"module; {hint}")
-    if parts.joint:
-        check_model_config(run.policy.model_config)  # the network options' values
     return parts
 
 

@@ -11,6 +11,9 @@ YAML section           class                        what it holds
 ``config:``            :class:`PPOSettings`         PPO's own keys, RLlib's names
 =====================  ===========================  ===========================================
 
+HetGPPO's network options, ``policy.model_config`` of the hetgppo and ippo policies, are
+:class:`HetGPPOSettings` (a section nested in ``policy:``).
+
 Each field holds its default, what it accepts (a :class:`Spec`, which gives the error
 message) and where the default comes from ("paper", "reference code": the authors' public
 code, "our choice", "RLlib default"); see ``docs/design.md``. A field without a ``Spec`` is
@@ -302,9 +305,10 @@ COMM_RADIUS = 0.45
 class PolicySettings(Section):
     """The policy network every agent runs (its own parameters: one module per agent).
 
-    ``model_config`` keys belong to the chosen module and are checked against its own
-    defaults where the config is built (HetGPPO: ``HETGPPO_DEFAULTS``; IPPO: RLlib's
-    ``DefaultModelConfig``).
+    ``model_config`` keys belong to the chosen module: HetGPPO's network (policies
+    :data:`HETGPPO_POLICIES`) takes :class:`HetGPPOSettings`, checked here with the rest;
+    ``ippo_mlp`` takes RLlib's ``DefaultModelConfig`` keys, checked where the config is built
+    (they need RLlib).
     """
 
     SECTION: ClassVar[str] = "policy"
@@ -324,6 +328,59 @@ class PolicySettings(Section):
         if self.comm_radius is not None:
             return float(self.comm_radius)
         return DEFAULT_COMM_RADIUS.get(scenario, COMM_RADIUS)
+
+
+#: The policies whose agents run HetGPPO's network (``policy.model_config``:
+#: :class:`HetGPPOSettings`); ``rllib_cohet.config.POLICIES`` builds them as joint modules.
+HETGPPO_POLICIES: tuple[str, ...] = ("hetgppo", "ippo")
+#: The activations of the network's MLPs (``rllib_cohet.nn.ACTIVATIONS`` builds them).
+ACTIVATIONS: tuple[str, ...] = ("tanh", "relu", "elu", "gelu", "silu", "leaky_relu", "identity")
+#: Where the value decoder Gamma_i reads h_i from.
+CRITICS: tuple[str, ...] = ("shared", "separate")
+
+
+@dataclass(frozen=True)
+class HetGPPOSettings(Section):
+    """HetGPPO's network options, ``policy.model_config`` of the hetgppo and ippo policies.
+
+    Agent i's networks (Sec. 3.2, Eq. 1): the encoder omega_i (``z_i = omega_i(x_i)``), the
+    message MLPs psi_i and phi_i (``h_i = psi_i(z_i) + sum_{j in N_i} phi_i(z_j || e_ij)``),
+    the policy decoder Omega_i and the value decoder Gamma_i. The paper gives no sizes.
+    ``critic``, ``node_velocity`` and ``edge_distance`` are the CoHet authors' network options
+    (docs/reference_profile.md); their defaults keep the paper's text and HetGPPO's default.
+    The built config's ``model_config`` holds the keys given (as given); the module reads
+    them back with :meth:`from_model_config`.
+    """
+
+    SECTION: ClassVar[str] = "policy.model_config"
+
+    hidden: tuple[int, ...] = setting(
+        (128,), Spec("a list of integers >= 1 (hidden widths)",
+                     lambda v: isinstance(v, list | tuple) and all(_is_int(w) and w >= 1
+                                                                   for w in v)),
+        "our choice: one hidden layer of 128 per MLP (omega, psi, phi, Omega, Gamma) keeps a "
+        "45-epoch iteration within budget on 2 cores; the reference code: 2x128 message MLPs")
+    z_dim: int = setting(64, integer(1), "our choice: the size of z_i, the message an agent "
+                         "broadcasts (the paper gives none)")
+    h_dim: int = setting(64, integer(1), "our choice: the size of h_i, the GNN output both "
+                         "decoders read (the paper gives none)")
+    activation: str = setting("tanh", choice(*ACTIVATIONS), "our choice (HetGPPO's: tanh)")
+    critic: str = setting(
+        "shared", choice(*CRITICS),
+        "HetGPPO's default: Gamma_i reads the policy's h_i ('separate': the value has its own "
+        "omega, psi, phi before Gamma_i, the CoHet authors' late scripts)")
+    node_velocity: bool = setting(
+        False, BOOL, "paper's text: x_i drops the agent's own velocity (true keeps it, the "
+        "CoHet authors' code)")
+    edge_distance: bool = setting(
+        False, BOOL, "paper: Eq. 1's e_ij has no distance (true adds ||p_j - p_i||, the "
+        "CoHet authors' code)")
+
+    @classmethod
+    def from_model_config(cls, model_config: Mapping[str, Any]) -> HetGPPOSettings:
+        """The options a built module's ``model_config`` holds (the keys given, checked when
+        the config was built; RLlib's and the builder's own keys are not ours, skipped)."""
+        return cls(**{k: v for k, v in model_config.items() if k in cls.specs()})
 
 
 #: How beta weights r_int: "plain" (beta * r_int, the paper's Algorithm 1) or "percent"
@@ -492,6 +549,8 @@ class RunSettings:
             "cohet_self") on top of ``policy.name``.
         environment, policy, intrinsic, runner, fault_tolerance, ppo: The sections
             (``intrinsic`` is ``None`` without an intrinsic reward).
+        network: ``policy.model_config`` checked as HetGPPO's network options (``None``:
+            the policy is not one of :data:`HETGPPO_POLICIES`).
     """
 
     scenario: str
@@ -502,6 +561,7 @@ class RunSettings:
     runner: RunnerSettings
     fault_tolerance: FaultToleranceSettings
     ppo: PPOSettings
+    network: HetGPPOSettings | None = None
 
     #: Section classes by the keyword :meth:`create` takes them under.
     SECTIONS: ClassVar[dict[str, type[Section]]] = {
@@ -544,13 +604,15 @@ class RunSettings:
                 raise ExperimentError(f"policy.name {policy.name!r}: variant {variant!r} is a "
                                       f"policy itself; remove policy.name")
             policy = dataclasses.replace(policy, name=variant)
+        network = (HetGPPOSettings.from_mapping(policy.model_config)
+                   if policy.name in HETGPPO_POLICIES else None)
         return cls(
             scenario=scenario, variant=variant,
             environment=EnvSettings.from_mapping(given["environment"], scenario=scenario),
             policy=policy, intrinsic=intrinsic,
             runner=RunnerSettings.from_mapping(given["runner"]),
             fault_tolerance=FaultToleranceSettings.from_mapping(given["fault_tolerance"]),
-            ppo=PPOSettings.from_mapping(given["ppo"]),
+            ppo=PPOSettings.from_mapping(given["ppo"]), network=network,
         )
 
     @classmethod

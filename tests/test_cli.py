@@ -213,10 +213,11 @@ BAD_FILES = {
                                        policy={"model_config": {"fcnet_hidden": 1}}),
                            "did you mean 'fcnet_hiddens'?"),
     "critic both": (_experiment(policy__model_config={"critic": "both"}),
-                    "model_config critic must be one of ['shared', 'separate'], got 'both'"),
+                    "policy.model_config.critic must be one of ['shared', 'separate'], got 'both'"),
     "node_velocity not a bool": (_experiment(variant="ippo",
                                              policy={"model_config": {"node_velocity": "yes"}}),
-                                 "model_config node_velocity must be true or false, got 'yes'"),
+                                 "policy.model_config.node_velocity must be true or false, "
+                                 "got 'yes'"),
     "scenario kwarg": (_experiment(environment__scenario_kwargs={"n_agent": 3}),
                        "Unknown kwarg 'n_agent' for scenario 'navigation'."),
     "heterogeneity trait": (_experiment(environment__heterogeneity={"radiuss": 0.1}),

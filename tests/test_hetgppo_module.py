@@ -5,6 +5,8 @@ edge_distance) in four combinations that set each option both ways; the fair IPP
 network, communication off) is checked against HetGPPO at the end.
 """
 
+import dataclasses
+
 import pytest
 import torch
 from ray.rllib.core.columns import Columns
@@ -13,6 +15,13 @@ from rllib_cohet.config import build_ppo_config
 from rllib_cohet.envs import VmasBatch, VmasConfig
 from rllib_cohet.nn import edge_features
 from rllib_cohet.rl_modules import IPPOAgentModule, IPPOMultiRLModule
+from rllib_cohet.settings import (
+    ACTIVATIONS,
+    HETGPPO_POLICIES,
+    ExperimentError,
+    HetGPPOSettings,
+    RunSettings,
+)
 
 RADIUS = 0.45
 #: (critic, node_velocity, edge_distance): the default, the authors' and two mixes.
@@ -199,22 +208,42 @@ def test_inference_only_module_has_no_value_networks(critic):
 
 
 def test_unknown_model_config_key_is_an_error():
-    with pytest.raises(ValueError, match="unknown key policy.model_config.hiden for the "
-                       "hetgppo module; did you mean 'hidden'"):
+    with pytest.raises(ValueError, match="unknown key policy.model_config.hiden in "
+                       "policy.model_config; did you mean policy.model_config.hidden"):
         build_ppo_config("navigation", "hetgppo", model_config={"hiden": (64,)})
 
 
 @pytest.mark.parametrize(
     ("key", "value", "shown"),
-    [("critic", "both", r"model_config critic must be one of \['shared', 'separate'\], got 'both'"),
-     ("node_velocity", "yes", r"model_config node_velocity must be true or false, got 'yes'"),
-     ("edge_distance", 1, r"model_config edge_distance must be true or false, got 1"),
-     ("activation", "sigmoidish", r"model_config activation must be one of .*'tanh'.*sigmoidish")],
+    [("critic", "both", r"model_config.critic must be one of \['shared', 'separate'\], got 'both'"),
+     ("node_velocity", "yes", r"model_config.node_velocity must be true or false, got 'yes'"),
+     ("edge_distance", 1, r"model_config.edge_distance must be true or false, got 1"),
+     ("activation", "sigmoidish", r"model_config.activation must be one of .*'tanh'.*sigmoidish"),
+     ("hidden", 128, r"model_config.hidden must be a list of integers >= 1"),
+     ("z_dim", 0, r"model_config.z_dim must be an integer >= 1, got 0")],
 )
 @pytest.mark.parametrize("variant", ["hetgppo", "ippo"])
 def test_bad_network_option_is_an_error_naming_the_key(variant, key, value, shown):
     with pytest.raises(ValueError, match=shown):
         build_ppo_config("navigation", variant, model_config={key: value})
+    with pytest.raises(ExperimentError, match=shown):  # with the settings: before RLlib builds
+        RunSettings.create("navigation", variant, policy={"model_config": {key: value}})
+
+
+def test_network_options_are_one_settings_section_the_module_reads():
+    from rllib_cohet.config import POLICIES
+    from rllib_cohet.nn import ACTIVATIONS as BUILT
+
+    assert {name for name, parts in POLICIES.items() if parts.joint} == set(HETGPPO_POLICIES)
+    assert set(BUILT) == set(ACTIVATIONS)
+    for field in dataclasses.fields(HetGPPOSettings):
+        assert field.metadata["source"], f"{field.name} says nowhere where it comes from"
+    run = RunSettings.create("navigation", "cohet_team", policy={"model_config": {"z_dim": 8}})
+    assert run.network == HetGPPOSettings(z_dim=8) and run.policy.model_config == {"z_dim": 8}
+    assert RunSettings.create("navigation", "ippo_mlp").network is None
+    # the module reads the given keys, the defaults for the rest, and skips RLlib's own
+    read = HetGPPOSettings.from_model_config({"z_dim": 8, "obs_layout": {}, "fcnet_hiddens": []})
+    assert read == dataclasses.replace(HetGPPOSettings(), z_dim=8)
 
 
 # ---------------------------------------------------------------- the fair IPPO

@@ -4,15 +4,10 @@ The fair IPPO (:class:`IPPOAgentModule`, :class:`IPPOMultiRLModule`) is the same
 joint forward with communication off.
 """
 
-from rllib_cohet.rl_modules.hetgppo_agent_module import (
-    HETGPPO_DEFAULTS,
-    HetGPPOAgentModule,
-    IPPOAgentModule,
-)
+from rllib_cohet.rl_modules.hetgppo_agent_module import HetGPPOAgentModule, IPPOAgentModule
 from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule, IPPOMultiRLModule
 
 __all__ = [
-    "HETGPPO_DEFAULTS",
     "HetGPPOAgentModule",
     "HetGPPOMultiRLModule",
     "IPPOAgentModule",

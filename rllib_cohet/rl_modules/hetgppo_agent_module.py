@@ -22,57 +22,16 @@ from __future__ import annotations
 from typing import Any, NamedTuple
 
 import torch
-from torch import nn
 from ray.rllib.core.columns import Columns
 from ray.rllib.core.rl_module.apis import InferenceOnlyAPI, ValueFunctionAPI
 from ray.rllib.core.rl_module.torch import TorchRLModule
 from ray.rllib.models.torch.torch_distributions import TorchDiagGaussian
 from ray.rllib.utils.annotations import override
+from torch import nn
 
 from rllib_cohet.envs.obs_layout import ObsLayout
-from rllib_cohet.nn import ACTIVATIONS, edge_dim, make_mlp
-
-#: model_config defaults (our choice; the paper gives no sizes). One hidden layer of 128 per
-#: MLP keeps a 45-epoch iteration within budget on 2 cores; the reference code used 2x128
-#: message MLPs. critic, node_velocity and edge_distance are the CoHet authors' network options
-#: (docs/reference_profile.md); their defaults keep the paper's text and HetGPPO's default.
-HETGPPO_DEFAULTS: dict[str, Any] = {
-    "hidden": (128,),  # hidden widths of every MLP (omega, psi, phi, Omega, Gamma)
-    "z_dim": 64,  # size of z_i, the message an agent broadcasts
-    "h_dim": 64,  # size of h_i, the GNN output both decoders read
-    "activation": "tanh",  # one of rllib_cohet.nn.ACTIVATIONS
-    # "shared": Gamma_i reads the policy's h_i (HetGPPO's default); "separate": the value has
-    # its own omega, psi, phi (its own GNN) before Gamma_i (the authors' late scripts).
-    "critic": "shared",
-    "node_velocity": False,  # keep the own velocity in x_i (the paper's text drops it)
-    "edge_distance": False,  # add ||p_j - p_i|| to e_ij (the paper's Eq. 1 has no distance)
-}
-
-#: The accepted values of ``critic``.
-CRITICS = ("shared", "separate")
-
-
-def check_model_config(model_config: dict[str, Any]) -> None:
-    """Raises ValueError, naming the key, unless every given HetGPPO key has a valid value."""
-    unknown = sorted(set(model_config) - set(HETGPPO_DEFAULTS))
-    if unknown:
-        raise ValueError(
-            f"Unknown hetgppo model_config keys {unknown}; valid: {sorted(HETGPPO_DEFAULTS)}."
-        )
-    if "critic" in model_config and model_config["critic"] not in CRITICS:
-        raise ValueError(
-            f"model_config critic must be one of {list(CRITICS)}, got {model_config['critic']!r}."
-        )
-    for key in ("node_velocity", "edge_distance"):
-        if key in model_config and not isinstance(model_config[key], bool):
-            raise ValueError(
-                f"model_config {key} must be true or false, got {model_config[key]!r}."
-            )
-    if "activation" in model_config and model_config["activation"] not in ACTIVATIONS:
-        raise ValueError(
-            f"model_config activation must be one of {sorted(ACTIVATIONS)}, got "
-            f"{model_config['activation']!r}."
-        )
+from rllib_cohet.nn import edge_dim, make_mlp
+from rllib_cohet.settings import HetGPPOSettings
 
 
 class Trunk(NamedTuple):
@@ -86,10 +45,11 @@ class Trunk(NamedTuple):
 class HetGPPOAgentModule(TorchRLModule, ValueFunctionAPI, InferenceOnlyAPI):
     """omega_i, psi_i, phi_i, Omega_i and Gamma_i of one agent.
 
-    ``model_config`` keys: see :data:`HETGPPO_DEFAULTS`. With ``critic: separate`` the value
-    has its own trunk ``vf_omega``, ``vf_psi``, ``vf_phi`` (same sizes), so
-    ``V_i = Gamma_i(h_i^V)`` with h_i^V from Eq. 1 on the value trunk's networks; the policy
-    loss then cannot move the value's parameters, nor the value loss the policy's.
+    ``model_config`` keys: :class:`~rllib_cohet.settings.HetGPPOSettings`. With
+    ``critic: separate`` the value has its own trunk ``vf_omega``, ``vf_psi``, ``vf_phi``
+    (same sizes), so ``V_i = Gamma_i(h_i^V)`` with h_i^V from Eq. 1 on the value trunk's
+    networks; the policy loss then cannot move the value's parameters, nor the value loss the
+    policy's.
     """
 
     #: Whether agents exchange messages (phi_i exists). The fair IPPO subclass sets False.
@@ -98,30 +58,30 @@ class HetGPPOAgentModule(TorchRLModule, ValueFunctionAPI, InferenceOnlyAPI):
     @override(TorchRLModule)
     def setup(self) -> None:
         # RLlib adds its own default keys to model_config; ours are read, the rest ignored
-        # (user-given keys are validated where the config is built).
-        cfg = {k: self.model_config.get(k, v) for k, v in HETGPPO_DEFAULTS.items()}
+        # (user-given keys are validated with the run's settings).
+        cfg = HetGPPOSettings.from_model_config(self.model_config)
         # The builder adds the env's observation layout and, with messages, comm_radius.
         self.layout = ObsLayout.for_space(self.model_config["obs_layout"],
                                           self.observation_space)
         self.comm_radius = (float(self.model_config["comm_radius"]) if self.message_passing
                             else None)
-        self.critic_mode = cfg["critic"]
-        self.node_velocity = bool(cfg["node_velocity"])
-        self.edge_distance = bool(cfg["edge_distance"])
+        self.critic_mode = cfg.critic
+        self.node_velocity = bool(cfg.node_velocity)
+        self.edge_distance = bool(cfg.edge_distance)
         act_dim = self.action_space.shape[0]
         # Built in this order, so the default (shared critic) draws its initial weights
         # exactly as before the options existed.
         self.omega, self.psi, self.phi = self._make_trunk(cfg)
-        self.pi = make_mlp(cfg["h_dim"], cfg["hidden"], 2 * act_dim, cfg["activation"])  # Omega_i
+        self.pi = make_mlp(cfg.h_dim, cfg.hidden, 2 * act_dim, cfg.activation)  # Omega_i
         if not self.inference_only:
             if self.critic_mode == "separate":
                 self.vf_omega, self.vf_psi, self.vf_phi = self._make_trunk(cfg)
-            self.vf = make_mlp(cfg["h_dim"], cfg["hidden"], 1, cfg["activation"])  # Gamma_i
+            self.vf = make_mlp(cfg.h_dim, cfg.hidden, 1, cfg.activation)  # Gamma_i
 
-    def _make_trunk(self, cfg: dict[str, Any]) -> Trunk:
+    def _make_trunk(self, cfg: HetGPPOSettings) -> Trunk:
         """omega_i, psi_i and (with message passing) phi_i, as the model config sizes them."""
-        hidden, act = tuple(cfg["hidden"]), cfg["activation"]
-        z_dim, h_dim = cfg["z_dim"], cfg["h_dim"]
+        hidden, act = tuple(cfg.hidden), cfg.activation
+        z_dim, h_dim = cfg.z_dim, cfg.h_dim
         x_dim = self.layout.feature_size(self.node_velocity)
         e_dim = edge_dim(self.layout.pos_dim, self.layout.vel_dim, self.edge_distance)
         omega = make_mlp(x_dim, hidden, z_dim, act, activate_last=True)
