@@ -123,7 +123,8 @@ def _train(args: argparse.Namespace, prog: str) -> int:
     exp = load_experiment(args.file, args.overrides, args.stop, args.checkpoint_freq)
     config = build_config(exp)
 
-    from rllib_cohet.train import experiment_dir, init_ray, run_experiment
+    from rllib_cohet.ray_start import ray_session
+    from rllib_cohet.train import experiment_dir, run_experiment
 
     exp_dir = experiment_dir(exp, args.storage_path, resume=args.resume)
     changes = [flag for flag, given in (
@@ -134,8 +135,7 @@ def _train(args: argparse.Namespace, prog: str) -> int:
         print(f"{prog}: note: --resume continues {exp_dir} with the settings it was "
               f"started with; {', '.join(changes)} given now are not applied", file=sys.stderr)
     needed = 1 + exp.settings.runner.num_env_runners
-    started = init_ray(args.ray_address, max(needed, args.num_cpus or os.cpu_count() or 1))
-    try:
+    with ray_session(args.ray_address, max(needed, args.num_cpus or os.cpu_count() or 1)):
         grid = run_experiment(
             exp,
             config,
@@ -144,11 +144,6 @@ def _train(args: argparse.Namespace, prog: str) -> int:
             resume=args.resume,
             verbose=args.verbose,
         )
-    finally:
-        if started:
-            import ray
-
-            ray.shutdown()
     for result in grid:
         state = "ERROR" if result.error else "done"
         ckpt = result.checkpoint.path if result.checkpoint else "no checkpoint"
@@ -165,17 +160,11 @@ def _evaluate(args: argparse.Namespace, prog: str) -> int:
     if args.episodes < 1:
         raise ExperimentError(f"--episodes must be >= 1, got {args.episodes}")
     from rllib_cohet.evaluate import evaluate, find_checkpoint
-    from rllib_cohet.train import init_ray
+    from rllib_cohet.ray_start import ray_session
 
     find_checkpoint(args.checkpoint)  # a bad path is an error before Ray starts
-    started = init_ray(None)
-    try:
+    with ray_session():
         print(evaluate(args.checkpoint, args.episodes).report(), flush=True)
-    finally:
-        if started:
-            import ray
-
-            ray.shutdown()
     return 0
 
 
@@ -187,20 +176,14 @@ def _render(args: argparse.Namespace, prog: str) -> int:
     if not 16 <= args.size <= 2000:
         raise ExperimentError(f"--size must be in 16..2000 pixels, got {args.size}")
     from rllib_cohet.evaluate import find_checkpoint
+    from rllib_cohet.ray_start import ray_session
     from rllib_cohet.render import check_output, render
-    from rllib_cohet.train import init_ray
 
     check_output(args.out)
     find_checkpoint(args.checkpoint)  # a bad path is an error before Ray starts
-    started = init_ray(None)
-    try:
+    with ray_session():
         done = render(args.checkpoint, args.out, max_steps=args.steps, fps=args.fps,
                       seed=args.seed, size=args.size)
-    finally:
-        if started:
-            import ray
-
-            ray.shutdown()
     print(f"wrote {done.path}: {done.frames} frames {done.size[0]}x{done.size[1]}, "
           f"team return {done.team_return:.3f}", flush=True)
     return 0

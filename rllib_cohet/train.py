@@ -9,7 +9,6 @@ printed by :class:`IterationLine`.
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -23,11 +22,6 @@ from rllib_cohet.settings import ExperimentError
 if TYPE_CHECKING:
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.tune import ResultGrid
-
-#: Threads per process for everything Ray starts (docs/design.md: torch's default of one
-#: thread per core oversubscribes a small machine once several processes run).
-THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-
 
 class IterationLine(tune.Callback):
     """Prints one line per trial result: iteration, env steps, returns, mean r_int, ETA.
@@ -99,39 +93,6 @@ class TrialsDone(tune.Callback):
 
     def on_trial_error(self, iteration: int, trials: list, trial: Any, **info) -> None:
         self._ended(trial)
-
-
-def init_ray(address: str | None, num_cpus: int | None = None) -> bool:
-    """Connects to ``address`` or starts a private local Ray (dashboard on 127.0.0.1 only).
-
-    A local start that misses Ray's fixed 30 s node registration window (a busy machine) is
-    retried (:func:`rllib_cohet.ray_start.ray_init`).
-
-    A local run uses ``address="local"`` so that it never attaches to another user's Ray
-    instance on the same machine; pass ``--ray-address auto`` to join a running cluster.
-
-    Returns:
-        Whether this call initialised Ray (``False``: it already was; leave it running).
-    """
-    import ray
-
-    from rllib_cohet.ray_start import ray_init
-
-    if ray.is_initialized():
-        return False
-    if address:
-        # A cluster's (or a submitted job's) runtime_env is the cluster's business; our
-        # processes pin torch threads themselves (rllib_cohet.threads).
-        ray.init(address=address)
-    else:
-        ray_init(  # a start-up timeout on a busy machine: started again
-            address="local",
-            num_cpus=num_cpus or os.cpu_count() or 1,
-            include_dashboard=False,
-            dashboard_host="127.0.0.1",
-            runtime_env={"env_vars": THREAD_ENV},
-        )
-    return True
 
 
 def param_space(config: PPOConfig, exp: Experiment, num_samples: int) -> dict[str, Any]:

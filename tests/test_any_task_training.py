@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import rllib_cohet.train
+import rllib_cohet.ray_start
 from rllib_cohet import cli
 from rllib_cohet.config import build_ppo_config
 from rllib_cohet.envs import VmasMultiAgentEnv
@@ -145,7 +145,7 @@ def test_bad_class_paths_exit_2_before_ray(env, expected, tmp_path, monkeypatch,
     def ray_must_not_start(*args, **kwargs):
         raise AssertionError("Ray was started for a bad input")
 
-    monkeypatch.setattr(rllib_cohet.train, "init_ray", ray_must_not_start)
+    monkeypatch.setattr(rllib_cohet.ray_start, "init_ray", ray_must_not_start)
     assert cli.main(["train", "-f", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("rllib: error: ") and expected in err[-1], err[-1]

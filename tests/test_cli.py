@@ -18,7 +18,7 @@ from waiting import run
 # sys.stderr on import, and one bound to a test's (later closed) capture stream would print
 # "--- Logging error --- Traceback ..." into every later test's stderr.
 import rllib_cohet.config  # noqa: F401
-import rllib_cohet.train  # noqa: F401
+import rllib_cohet.ray_start  # noqa: F401
 from rllib_cohet import cli
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -238,7 +238,7 @@ def _run_bad(argv: list[str], capsys, monkeypatch) -> str:
     def ray_must_not_start(*args, **kwargs):
         raise AssertionError("Ray was started for a bad input")
 
-    monkeypatch.setattr(rllib_cohet.train, "init_ray", ray_must_not_start)
+    monkeypatch.setattr(rllib_cohet.ray_start, "init_ray", ray_must_not_start)
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err and "Traceback" not in "\n".join(err)

@@ -1,4 +1,4 @@
-"""ray_init: Ray's node start is retried on its start-up timeout, and only on that.
+"""ray_init: Ray's node start is retried on its start-up timeout, and only on that; ray_session.
 
 Ray's 30 s registration window cannot be made to pass on demand, so ``ray.init`` is replaced
 by a stand-in that raises Ray's own error text; everything else is Ray's.
@@ -48,3 +48,20 @@ def test_any_other_error_is_raised_at_once(monkeypatch):
     with pytest.raises(ValueError, match="bad num_cpus"):
         ray_start.ray_init(num_cpus=-1)
     assert len(calls) == 1 and not shutdowns
+
+
+def test_ray_session_shuts_down_only_the_ray_it_started(monkeypatch):
+    import ray
+
+    calls, shutdowns = _ray_init_raising(monkeypatch, [])
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    with pytest.raises(KeyError), ray_start.ray_session(num_cpus=3) as started:
+        assert started
+        raise KeyError("the block fails")  # Ray is shut down all the same
+    assert calls[0]["address"] == "local" and calls[0]["num_cpus"] == 3
+    assert calls[0]["runtime_env"] == {"env_vars": ray_start.THREAD_ENV}
+    assert len(shutdowns) == 1
+    monkeypatch.setattr(ray, "is_initialized", lambda: True)  # up already: joined, left up
+    with ray_start.ray_session() as started:
+        assert not started
+    assert len(calls) == 1 and len(shutdowns) == 1

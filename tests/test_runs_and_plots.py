@@ -202,7 +202,7 @@ def test_beta_search_bad_input_exits_2_before_ray(argv, expected, tmp_path, monk
     """Run from another folder (as `ray submit` does): configs/ is found in the checkout."""
     script = _beta_search_script()
     monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr("rllib_cohet.train.init_ray", lambda *a, **k: pytest.fail("Ray"))
+    monkeypatch.setattr("rllib_cohet.ray_start.init_ray", lambda *a, **k: pytest.fail("Ray"))
     assert script.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("beta_search: error: ") and expected in err[0]

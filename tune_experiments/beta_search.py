@@ -98,15 +98,15 @@ def main(argv: list[str] | None = None) -> int:
     from ray import tune
 
     from rllib_cohet.beta_search import results_table
-    from rllib_cohet.train import IterationLine, TrialsDone, init_ray
+    from rllib_cohet.ray_start import ray_session
+    from rllib_cohet.train import IterationLine, TrialsDone
 
     name = args.name or f"{exp.name}_beta_search"
     storage = args.storage_path
     if "://" not in storage:
         storage = str(Path(storage).expanduser().resolve())
     exp_path = f"{storage.rstrip('/')}/{name}"
-    started = init_ray(args.ray_address, args.num_cpus)
-    try:
+    with ray_session(args.ray_address, args.num_cpus):
         if args.resume:
             if not tune.Tuner.can_restore(exp_path):
                 print(f"beta_search: error: --resume: no search at {exp_path}", file=sys.stderr)
@@ -131,11 +131,6 @@ def main(argv: list[str] | None = None) -> int:
               f"{args.iterations} iterations per trial -> {exp_path}", flush=True)
         grid = tuner.fit()
         rows = results_table(grid)
-    finally:
-        if started:
-            import ray
-
-            ray.shutdown()
     _report(rows, exp_path, f"{exp.scenario} {exp.variant}: return vs beta")
     return 1 if grid.errors else 0
 
