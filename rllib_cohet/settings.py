@@ -124,14 +124,13 @@ def number_or_schedule(base: Spec) -> Spec:
 
 def _module_found(path: str) -> bool:
     """Whether the module of ``module.ClassName`` can be found (found, not imported: an
-    experiment file is checked before Ray is imported). The current folder is importable,
-    as :func:`~rllib_cohet.envs.episode_callbacks.import_callbacks` makes it."""
+    experiment file is checked before Ray is imported). The current folder is importable
+    (:func:`~rllib_cohet.user_folder.put_user_folder_on_path`), as where it is imported."""
     import importlib.util
-    import os
-    import sys
 
-    if os.getcwd() not in sys.path and "" not in sys.path:
-        sys.path.append(os.getcwd())
+    from rllib_cohet.user_folder import put_user_folder_on_path
+
+    put_user_folder_on_path()
     try:
         return importlib.util.find_spec(path.rpartition(".")[0]) is not None
     except (ImportError, ValueError):

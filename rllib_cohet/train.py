@@ -136,7 +136,7 @@ def run_experiment(
         exp: The validated experiment (name, stop, checkpoint settings).
         config: Its built ``PPOConfig``.
         storage_path: Folder that holds ``<exp.name>/``.
-        num_samples: Trials (seed replicates when ``config.seed`` is set).
+        num_samples: Trials (seed replicates when ``runner.seed`` is set).
         resume: Restore the experiment in ``<storage_path>/<exp.name>`` (unfinished and
             errored trials continue from their last checkpoint, with the settings the
             experiment was started with; ``config``, ``num_samples`` and ``exp.stop`` are

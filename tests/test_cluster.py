@@ -163,7 +163,7 @@ def test_ray_job_submit_runs_a_beta_search_on_a_real_head(head_node, tmp_path: P
            # 100-step episodes, 50 steps per sub-env per iteration: the first episodes end
            # in iteration 2, so iteration 1's result has no return (as with the paper's
            # 200-step episodes), and the table must still find it.
-           "--set", "cohet.max_steps=100"]
+           "--set", "environment.max_steps=100"]
 
     def submitted():
         submit = run(cmd, env=env)

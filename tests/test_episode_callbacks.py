@@ -143,10 +143,10 @@ def test_yaml_callbacks_log_a_custom_metric_into_result_json_and_tensorboard(tmp
 def test_a_callbacks_path_that_does_not_import_exits_2(tmp_path):
     proc = run(
         [sys.executable, "-m", "rllib_cohet.cli", "train", "-f", str(ROOT / "configs" /
-         "smoke.yaml"), "--set", "config.callbacks=not_a_module.MyCallbacks"],
+         "smoke.yaml"), "--set", "runner.callbacks=not_a_module.MyCallbacks"],
         cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.returncode == 2
     (line,) = proc.stderr.strip().splitlines()
     assert line.startswith("rllib: error: ") and "runner.callbacks must be a dotted path " \
         "'module.ClassName' of an RLlibCallback subclass in a module on PYTHONPATH" in line
-    assert "got 'not_a_module.MyCallbacks'" in line  # the old key config.callbacks, moved
+    assert "got 'not_a_module.MyCallbacks'" in line

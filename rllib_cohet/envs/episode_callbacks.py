@@ -33,8 +33,6 @@ Where the calls differ from RLlib's runner (documented, on purpose, for batching
 from __future__ import annotations
 
 import importlib
-import os
-import sys
 from collections import defaultdict
 from collections.abc import Sequence
 from typing import Any
@@ -44,6 +42,8 @@ import numpy as np
 from ray.rllib.callbacks.callbacks import RLlibCallback
 from ray.rllib.callbacks.utils import make_callback
 from ray.rllib.env.multi_agent_episode import MultiAgentEpisode
+
+from rllib_cohet.user_folder import put_user_folder_on_path
 
 #: The per-episode callbacks, in the order RLlib calls them.
 EPISODE_CALLBACKS = ("on_episode_created", "on_episode_start", "on_episode_step",
@@ -64,8 +64,7 @@ def import_callbacks(path: str) -> type[RLlibCallback]:
     if not module_name or not class_name:
         raise ValueError(f"runner.callbacks must be 'module.ClassName' (a dotted path to an "
                          f"RLlibCallback subclass), got {path!r}")
-    if os.getcwd() not in sys.path and "" not in sys.path:
-        sys.path.append(os.getcwd())
+    put_user_folder_on_path()
     try:
         module = importlib.import_module(module_name)
     except ImportError as e:

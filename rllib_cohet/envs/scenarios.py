@@ -21,15 +21,14 @@ import difflib
 import functools
 import importlib
 import inspect
-import os
 import re
-import sys
 from typing import Any
 
 import vmas
 from vmas.simulator.scenario import BaseScenario
 
 from rllib_cohet.envs.joint_passage_scenario import JointPassageScenario
+from rllib_cohet.user_folder import put_user_folder_on_path
 
 #: Every scenario VMAS ships, by VMAS's own lists (MPE under ``mpe/``, debug under ``debug/``).
 SCENARIOS: tuple[str, ...] = (
@@ -57,8 +56,9 @@ def scenario_class(name: str) -> type[BaseScenario]:
 
     Args:
         name: A VMAS scenario (one of :data:`SCENARIOS`) or ``package.module:ClassName``.
-            The module is imported as ``python -m`` would: the working directory is put on
-            ``sys.path`` first (Ray workers inherit the driver's ``sys.path``).
+            The working directory is importable
+            (:func:`~rllib_cohet.user_folder.put_user_folder_on_path`; Ray workers inherit
+            the driver's ``sys.path``).
 
     Raises:
         ValueError: An unknown VMAS name (with the closest match), or an import path whose
@@ -91,9 +91,7 @@ def _user_class(path: str) -> type[BaseScenario]:
     module_name, _, class_name = path.partition(CLASS_SEPARATOR)
     if not (module_name and class_name.isidentifier()):
         raise ValueError(f"Scenario {path!r}: write a class path as package.module:ClassName.")
-    cwd = os.getcwd()
-    if cwd not in sys.path:
-        sys.path.insert(0, cwd)
+    cwd = put_user_folder_on_path()
     try:
         module = importlib.import_module(module_name)
     except ModuleNotFoundError as e:
