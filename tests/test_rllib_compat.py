@@ -46,3 +46,36 @@ def test_config_connectors_learner_connector_and_module_spec():
     names = [type(piece).__name__ for piece in pipeline.connectors]
     assert names.index("NumpyToTensor") < names.index("CoHetIntrinsicReward") < names.index(
         "GeneralAdvantageEstimation")
+
+
+def test_learner_params_optimizers_and_optimizer_step():
+    config = build_ppo_config("navigation", "hetgppo", max_steps=5, seed=0,
+                              num_envs_per_env_runner=2, train_batch_size_per_learner=10,
+                              minibatch_size=10, num_epochs=1)
+    runner = config.env_runner_cls(config=config)
+    (callbacks,) = rllib_compat.env_runner_callbacks(runner)  # RLlib's default, no user's
+    assert type(callbacks).__name__ == "RLlibCallback"
+    spec = config.get_multi_rl_module_spec(spaces=runner.get_spaces(), inference_only=False)
+    learner = config.learner_class(config=config, module_spec=spec)
+    learner.build()
+    params = rllib_compat.learner_params(learner)
+    agents = [mid for mid in learner.module.keys()]
+    assert len(params) == sum(len(list(learner.module[m].parameters())) for m in agents)
+    assert all(p.requires_grad for p in params.values())
+    assert sorted(rllib_compat.learner_optimizer_names(learner)) == sorted(agents)
+    assert rllib_compat.plain_optimizer_step(learner)
+
+
+def test_episode_custom_data_and_clock():
+    from ray.rllib.env.multi_agent_episode import MultiAgentEpisode
+    from ray.rllib.env.single_agent_episode import SingleAgentEpisode
+
+    for episode in (MultiAgentEpisode(), SingleAgentEpisode()):
+        # the attributes exist before we set them (setting would create a renamed one)
+        assert hasattr(episode, "_start_time") and hasattr(episode, "_last_step_time")
+        rllib_compat.set_episode_clock(episode, 12.5)
+        assert episode._start_time == episode._last_step_time == 12.5
+    episode, data = MultiAgentEpisode(), {"k": 1}
+    assert hasattr(episode, "_custom_data")
+    rllib_compat.set_custom_data(episode, data)
+    assert episode.custom_data is data

@@ -19,6 +19,8 @@ from ray.rllib.env.multi_agent_episode import MultiAgentEpisode
 from ray.rllib.env.single_agent_episode import SingleAgentEpisode
 from ray.rllib.env.utils.infinite_lookback_buffer import InfiniteLookbackBuffer
 
+from rllib_cohet.rllib_compat import set_episode_clock
+
 
 @dataclass
 class Rollout:
@@ -128,7 +130,7 @@ def _episode(
     )
     ma.env_t = t0 + length
     ma.is_terminated, ma.is_truncated = terminated, truncated
-    ma._start_time = ma._last_step_time = now
+    set_episode_clock(ma, now)
     for k, aid in enumerate(agent_ids):
         sa = SingleAgentEpisode(
             id_=f"{episode_id}-{k}",
@@ -148,7 +150,7 @@ def _episode(
             multi_agent_episode_id=episode_id,
         )
         sa.observation_space, sa.action_space = observation_space, action_space
-        sa._start_time = sa._last_step_time = now
+        set_episode_clock(sa, now)
         ma.agent_episodes[aid] = sa
         ma.agent_t_started[aid] = t0
         ma.env_t_to_agent_t[aid] = _buf(list(range(t0, t0 + length + 1)))

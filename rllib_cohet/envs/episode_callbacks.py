@@ -43,6 +43,7 @@ from ray.rllib.callbacks.callbacks import RLlibCallback
 from ray.rllib.callbacks.utils import make_callback
 from ray.rllib.env.multi_agent_episode import MultiAgentEpisode
 
+from rllib_cohet.rllib_compat import env_runner_callbacks, set_custom_data
 from rllib_cohet.user_folder import put_user_folder_on_path
 
 #: The per-episode callbacks, in the order RLlib calls them.
@@ -83,7 +84,7 @@ def overridden(runner: Any, name: str) -> bool:
     if getattr(runner.config, f"callbacks_{name}", None):
         return True
     base = getattr(RLlibCallback, name)
-    return any(getattr(type(cb), name, base) is not base for cb in runner._callbacks)
+    return any(getattr(type(cb), name, base) is not base for cb in env_runner_callbacks(runner))
 
 
 class EpisodeCallbacks:
@@ -111,7 +112,7 @@ class EpisodeCallbacks:
         r = self.runner
         make_callback(
             name,
-            callbacks_objects=r._callbacks,
+            callbacks_objects=env_runner_callbacks(r),
             callbacks_functions=getattr(r.config, f"callbacks_{name}", None),
             kwargs=dict(episode=episode, env_runner=r, metrics_logger=r.metrics, env=r.env,
                         rl_module=r.module, env_index=env_index, **extra),
@@ -126,7 +127,7 @@ class EpisodeCallbacks:
             action_space=gym.spaces.Dict({a: batch.action_space for a in ids}),
             agent_module_ids={a: a for a in ids},
         )
-        episode._custom_data = self.custom[episode_id]
+        set_custom_data(episode, self.custom[episode_id])
         return episode
 
     def forget_running(self) -> None:
@@ -187,7 +188,7 @@ class EpisodeCallbacks:
         if not self.active:
             return
         for episode in episodes:
-            episode._custom_data = self.custom.setdefault(episode.id_, {})
+            set_custom_data(episode, self.custom.setdefault(episode.id_, {}))
             if not episode.is_done:
                 if "on_episode_end" in self.wanted:
                     self.chunks[episode.id_].append(episode)
@@ -200,7 +201,7 @@ class EpisodeCallbacks:
         lookback = self.runner.config.episode_lookback_horizon
         for e, episode in self.live.items():  # continue in the next sample() call, as RLlib
             successor = episode.cut(len_lookback_buffer=lookback)
-            successor._custom_data = episode.custom_data
+            set_custom_data(successor, episode.custom_data)
             self.live[e] = successor
 
 

@@ -43,6 +43,7 @@ from torch.optim.optimizer import _global_optimizer_post_hooks, _global_optimize
 from rllib_cohet.learners.joint_ppo_loss import JointPPOLossMixin
 from rllib_cohet.learners.kl_coeff_state import KLCoeffStateMixin
 from rllib_cohet.process_setup import setup_process
+from rllib_cohet.rllib_compat import learner_optimizer_names, learner_params, plain_optimizer_step
 
 
 def surely_finite(grads: list[torch.Tensor]) -> bool:
@@ -128,18 +129,17 @@ class FastTorchLearnerMixin:
 
     @override(TorchLearner)
     def apply_gradients(self, gradients_dict: ParamDict) -> None:
-        if not self._fast_update or self._grad_scalers is not None or (
-            self._lr_scheduler_classes is not None
-        ):
+        if not self._fast_update or not plain_optimizer_step(self):
             return super().apply_gradients(gradients_dict)
         grads = [g for g in gradients_dict.values() if g is not None]
         if not self.config.torch_skip_nan_gradients and not surely_finite(grads):
             # RLlib's path: warns, replaces nan/inf by finite numbers, then steps.
             return super().apply_gradients(gradients_dict)
+        params = learner_params(self)
         for pid, grad in gradients_dict.items():
-            self._params[pid].grad = grad
+            params[pid].grad = grad
         optimizers = []
-        for module_id, optimizer_names in self._module_optimizers.items():
+        for module_id, optimizer_names in learner_optimizer_names(self).items():
             for optimizer_name in optimizer_names:
                 optim = self.get_optimizer(module_id, optimizer_name)
                 if isinstance(optim, torch.optim.Adam):

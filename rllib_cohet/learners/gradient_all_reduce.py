@@ -26,6 +26,8 @@ from typing import Any
 import torch
 import torch.distributed as dist
 
+from rllib_cohet.rllib_compat import learner_params
+
 
 def data_parallel() -> bool:
     """Whether this process is one of several learners (a torch process group is up)."""
@@ -75,8 +77,9 @@ class AllReduceGradientsMixin:
         grads = super().compute_gradients(loss_per_module, **kwargs)
         if not data_parallel():
             return grads
-        average_gradients(self._params)  # every learner calls it, with or without a loss
-        return {pid: p.grad for pid, p in self._params.items() if p.grad is not None}
+        params = learner_params(self)
+        average_gradients(params)  # every learner calls it, with or without a loss
+        return {pid: p.grad for pid, p in params.items() if p.grad is not None}
 
 
 __all__ = ["AllReduceGradientsMixin", "average_gradients", "data_parallel"]

@@ -43,13 +43,13 @@ class HetGPPOMultiRLModule(MultiRLModule):
         # modules (e.g. CoHet's learner-only dynamics models) run alone.
         self.agent_ids = list((self.model_config or {}).get("agent_ids", ()))
         if not self.agent_ids or not all(
-            isinstance(self._rl_modules.get(aid), HetGPPOAgentModule) for aid in self.agent_ids
+            aid in self and isinstance(self[aid], HetGPPOAgentModule) for aid in self.agent_ids
         ):
             raise ValueError(
                 "HetGPPOMultiRLModule needs model_config['agent_ids'] (the env's agent order), "
                 f"each a HetGPPOAgentModule; got {self.model_config!r} and modules "
-                f"{sorted(self._rl_modules)}.")
-        modules = [self._rl_modules[aid] for aid in self.agent_ids]
+                f"{sorted(self.keys())}.")
+        modules = [self[aid] for aid in self.agent_ids]
         shared = {(m.layout, m.comm_radius, m.node_velocity, m.edge_distance) for m in modules}
         if len(shared) != 1:
             raise ValueError(
@@ -72,7 +72,7 @@ class HetGPPOMultiRLModule(MultiRLModule):
 
     def _trunk_output(self, obs: torch.Tensor, part: str) -> torch.Tensor:
         """``[B, n, S] -> [B, n, H]``: Eq. 1 on every agent's ``part`` ("policy"/"value") trunk."""
-        trunks = [self._rl_modules[aid].trunk(part) for aid in self.agent_ids]
+        trunks = [self[aid].trunk(part) for aid in self.agent_ids]
         omega = StackedMLP.from_mlps([t.omega for t in trunks])
         x = self.layout.features(obs, keep_velocity=self.node_velocity)
         phi = [t.phi for t in trunks]
@@ -88,7 +88,7 @@ class HetGPPOMultiRLModule(MultiRLModule):
     @property
     def separate_critic(self) -> bool:
         """Whether the value reads its own trunk's h_i (``critic: separate``)."""
-        return self._rl_modules[self.agent_ids[0]].critic_mode == "separate"
+        return self[self.agent_ids[0]].critic_mode == "separate"
 
     def joint_embeddings(self, batch: dict[str, dict[str, Any]]) -> torch.Tensor:
         """``h``, ``[B, n, H]``: Eq. 1 for every agent of every row (the policy's trunk).
@@ -108,7 +108,7 @@ class HetGPPOMultiRLModule(MultiRLModule):
         """Action distribution inputs per agent (and the value's h_i as ``EMBEDDINGS``)."""
         obs = self._stack(batch)
         h = self._trunk_output(obs, "policy")
-        pi = StackedMLP.from_mlps([self._rl_modules[aid].pi for aid in self.agent_ids])
+        pi = StackedMLP.from_mlps([self[aid].pi for aid in self.agent_ids])
         # Per-agent columns by one unbind (its backward stacks the agents' gradients; indexing
         # each agent's column instead allocates and fills a zero [B, n, D] tensor per agent).
         dist_inputs = pi(h).unbind(1)  # Omega_i(h_i)
@@ -134,7 +134,7 @@ class HetGPPOMultiRLModule(MultiRLModule):
     def _forward_train(self, batch: dict[str, Any], **kwargs) -> dict[str, Any]:
         out = self._joint_forward(batch, embeddings=True)
         for mid in batch.keys() - set(self.agent_ids):
-            out[mid] = self._rl_modules[mid].forward_train(batch[mid], **kwargs)
+            out[mid] = self[mid].forward_train(batch[mid], **kwargs)
         return out
 
 
