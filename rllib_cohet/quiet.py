@@ -20,7 +20,7 @@ What is silenced, and only that:
 
 Python ``warnings`` are not filtered. Entering :func:`quiet_notices` imports nothing (a bad
 input still fails before Ray is imported); what needs Ray is done by :func:`ray_init_kwargs`,
-which ``rllib_cohet.train.init_ray`` calls as it starts Ray. Ray's workers are processes of
+which ``rllib_cohet.ray_start.init_ray`` calls as it starts Ray. Ray's workers are processes of
 their own: a local Ray started inside :func:`quiet_notices` runs :func:`quiet_worker` in each
 of them (Ray's ``worker_process_setup_hook``); on a cluster joined with ``--ray-address`` the
 workers keep Ray's logging (the cluster's runtime_env is its own), the driver is quiet.

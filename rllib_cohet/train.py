@@ -9,23 +9,19 @@ printed by :class:`IterationLine`.
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ray import tune
 
-from rllib_cohet.experiment import Experiment, ExperimentError
+from rllib_cohet.experiment import Experiment
 from rllib_cohet.progress import RunsProgress, train_progress
+from rllib_cohet.runs import INTRINSIC_REWARD
+from rllib_cohet.settings import ExperimentError
 
 if TYPE_CHECKING:
     from ray.rllib.algorithms.ppo import PPOConfig
     from ray.tune import ResultGrid
-
-#: Threads per process for everything Ray starts (docs/design.md: torch's default of one
-#: thread per core oversubscribes a small machine once several processes run).
-THREAD_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-
 
 class IterationLine(tune.Callback):
     """Prints one line per trial result: iteration, env steps, returns, mean r_int, ETA.
@@ -53,9 +49,9 @@ class IterationLine(tune.Callback):
             else "(no episode ended this iteration)"
         )
         r_int = [
-            m["intrinsic_reward_mean"]
+            m[INTRINSIC_REWARD]
             for m in result.get("learners", {}).values()
-            if isinstance(m, dict) and "intrinsic_reward_mean" in m
+            if isinstance(m, dict) and INTRINSIC_REWARD in m
         ]
         r_int_text = f"  r_int {sum(r_int) / len(r_int):8.4f}" if r_int else ""
         steps = int(runners.get("num_env_steps_sampled_lifetime", 0))
@@ -97,45 +93,6 @@ class TrialsDone(tune.Callback):
 
     def on_trial_error(self, iteration: int, trials: list, trial: Any, **info) -> None:
         self._ended(trial)
-
-
-def init_ray(address: str | None, num_cpus: int | None = None) -> bool:
-    """Connects to ``address`` or starts a private local Ray (dashboard on 127.0.0.1 only).
-
-    A local start that misses Ray's fixed 30 s node registration window (a busy machine) is
-    retried (:func:`rllib_cohet.ray_start.ray_init`).
-
-    A local run uses ``address="local"`` so that it never attaches to another user's Ray
-    instance on the same machine; pass ``--ray-address auto`` to join a running cluster.
-
-    Inside :func:`rllib_cohet.quiet.quiet_notices` the Ray started or joined is quiet
-    (:func:`rllib_cohet.quiet.ray_init_kwargs`).
-
-    Returns:
-        Whether this call initialised Ray (``False``: it already was; leave it running).
-    """
-    import ray
-
-    from rllib_cohet.quiet import ray_init_kwargs
-    from rllib_cohet.ray_start import ray_init
-
-    quiet = ray_init_kwargs(local=not address)  # {} unless inside quiet_notices
-    if ray.is_initialized():
-        return False
-    if address:
-        # A cluster's (or a submitted job's) runtime_env is the cluster's business; our
-        # processes pin torch threads themselves (rllib_cohet.threads).
-        ray.init(address=address, **quiet)
-    else:
-        ray_init(  # a start-up timeout on a busy machine: started again
-            address="local",
-            num_cpus=num_cpus or os.cpu_count() or 1,
-            include_dashboard=False,
-            dashboard_host="127.0.0.1",
-            runtime_env={"env_vars": THREAD_ENV, **quiet.pop("runtime_env", {})},
-            **quiet,
-        )
-    return True
 
 
 def ppo_trainable() -> type:
@@ -192,7 +149,7 @@ def run_experiment(
         exp: The validated experiment (name, stop, checkpoint settings).
         config: Its built ``PPOConfig``.
         storage_path: Folder that holds ``<exp.name>/``.
-        num_samples: Trials (seed replicates when ``config.seed`` is set).
+        num_samples: Trials (seed replicates when ``runner.seed`` is set).
         resume: Restore the experiment in ``<storage_path>/<exp.name>`` (unfinished and
             errored trials continue from their last checkpoint, with the settings the
             experiment was started with; ``config``, ``num_samples`` and ``exp.stop`` are

@@ -18,7 +18,7 @@ from waiting import run
 # sys.stderr on import, and one bound to a test's (later closed) capture stream would print
 # "--- Logging error --- Traceback ..." into every later test's stderr.
 import rllib_cohet.config  # noqa: F401
-import rllib_cohet.train  # noqa: F401
+import rllib_cohet.ray_start  # noqa: F401
 from rllib_cohet import cli
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -72,11 +72,12 @@ def test_tensorboard_events_hold_the_per_agent_cohet_metrics(smoke_run):
     events = EventAccumulator(str(trial)).Reload()
     tags = set(events.Tags()["scalars"])
     for k in range(4):
-        for name in ("intrinsic_reward_mean", "weighted_intrinsic_reward_mean",
-                     "intrinsic_reward_raw_mean", "intrinsic_reward_added_mean",
+        for name in ("intrinsic_reward_raw_mean", "intrinsic_reward_added_mean",
                      "extrinsic_reward_mean", "dynamics_loss"):
             assert f"ray/tune/learners/agent_{k}/{name}" in tags
-    (r_int,) = events.Scalars("ray/tune/learners/agent_0/intrinsic_reward_mean")
+        for old in ("intrinsic_reward_mean", "weighted_intrinsic_reward_mean"):  # one name each
+            assert f"ray/tune/learners/agent_{k}/{old}" not in tags
+    (r_int,) = events.Scalars("ray/tune/learners/agent_0/intrinsic_reward_raw_mean")
     assert r_int.value < 0  # r_int is minus a prediction error
     assert "ray/tune/env_runners/team_episode_return_mean" in tags
 
@@ -146,8 +147,10 @@ BAD_FILES = {
     "unknown intrinsic key": (
         _experiment(intrinsic__bta=0.1),
         "unknown key intrinsic.bta in intrinsic; did you mean intrinsic.beta?"),
-    "unknown key of an older file": (_experiment(cohet__bta=0.1),
-                                     "unknown key cohet.bta in cohet; did you mean cohet.beta?"),
+    "key of the old layout": (_experiment(cohet__beta=0.1),
+                              "cohet.beta is this project's old layout; use intrinsic.beta"),
+    "unknown key of the old layout": (_experiment(cohet__bta=0.1),
+                                      "cohet: is this project's old layout; its keys are now"),
     "unknown checkpoint key": (_experiment(checkpoint_config={"num_to_kep": 2}),
                                "did you mean checkpoint_config.num_to_keep?"),
     "legacy num_sgd_iter": (_experiment(config__num_sgd_iter=10),
@@ -210,10 +213,11 @@ BAD_FILES = {
                                        policy={"model_config": {"fcnet_hidden": 1}}),
                            "did you mean 'fcnet_hiddens'?"),
     "critic both": (_experiment(policy__model_config={"critic": "both"}),
-                    "model_config critic must be one of ['shared', 'separate'], got 'both'"),
+                    "policy.model_config.critic must be one of ['shared', 'separate'], got 'both'"),
     "node_velocity not a bool": (_experiment(variant="ippo",
                                              policy={"model_config": {"node_velocity": "yes"}}),
-                                 "model_config node_velocity must be true or false, got 'yes'"),
+                                 "policy.model_config.node_velocity must be true or false, "
+                                 "got 'yes'"),
     "scenario kwarg": (_experiment(environment__scenario_kwargs={"n_agent": 3}),
                        "Unknown kwarg 'n_agent' for scenario 'navigation'."),
     "heterogeneity trait": (_experiment(environment__heterogeneity={"radiuss": 0.1}),
@@ -234,7 +238,7 @@ def _run_bad(argv: list[str], capsys, monkeypatch) -> str:
     def ray_must_not_start(*args, **kwargs):
         raise AssertionError("Ray was started for a bad input")
 
-    monkeypatch.setattr(rllib_cohet.train, "init_ray", ray_must_not_start)
+    monkeypatch.setattr(rllib_cohet.ray_start, "init_ray", ray_must_not_start)
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err and "Traceback" not in "\n".join(err)
@@ -263,8 +267,9 @@ def test_bad_experiment_file_exits_2_with_the_fix(case, tmp_path, capsys, monkey
         (["--set", "config.lr=[1, 2"], "invalid YAML"),
         (["--set", "config.num_sgd_iter=3"], "use config.num_epochs"),
         (["--set", "intrinsic.beta=-1"], "intrinsic.beta must be a number >= 0, got -1"),
-        (["--set", "cohet.beta=-1"], "intrinsic.beta must be a number >= 0, got -1"),
-        (["--set", "cohet.beta_mode=pct"], "intrinsic.beta_mode must be one of"),
+        (["--set", "cohet.beta=0.1"], "--set: cohet.beta is this project's old layout; use "
+                                      "intrinsic.beta"),
+        (["--set", "intrinsic.beta_mode=pct"], "intrinsic.beta_mode must be one of"),
         (["--set", "intrinsic.dynamics_loss_dims=[0, 99]"],
          "intrinsic.dynamics_loss_dims [0, 99]"),
         (["--stop", "{training_iteration: 1}"], "--stop is not valid JSON"),

@@ -32,7 +32,9 @@ from pathlib import Path
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # a checkout without pip install
 
-from rllib_cohet.experiment import ExperimentError, build_config, load_experiment  # noqa: E402
+from rllib_cohet.experiment import build_config, load_experiment  # noqa: E402
+from rllib_cohet.process_setup import setup_process  # noqa: E402
+from rllib_cohet.settings import ExperimentError  # noqa: E402
 
 
 def _args(argv: list[str] | None) -> argparse.Namespace:
@@ -82,6 +84,7 @@ def resolve_config(path: str) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     args = _args(argv)
+    setup_process()  # this process is ours: malloc and torch threads (not on import)
     from rllib_cohet.quiet import quiet_notices
 
     with quiet_notices(args.verbose):
@@ -106,15 +109,15 @@ def _search(args: argparse.Namespace) -> int:
     from ray import tune
 
     from rllib_cohet.beta_search import results_table
-    from rllib_cohet.train import IterationLine, TrialsDone, init_ray, ppo_trainable
+    from rllib_cohet.ray_start import ray_session
+    from rllib_cohet.train import IterationLine, TrialsDone, ppo_trainable
 
     name = args.name or f"{exp.name}_beta_search"
     storage = args.storage_path
     if "://" not in storage:
         storage = str(Path(storage).expanduser().resolve())
     exp_path = f"{storage.rstrip('/')}/{name}"
-    started = init_ray(args.ray_address, args.num_cpus)
-    try:
+    with ray_session(args.ray_address, args.num_cpus):
         if args.resume:
             if not tune.Tuner.can_restore(exp_path):
                 print(f"beta_search: error: --resume: no search at {exp_path}", file=sys.stderr)
@@ -140,11 +143,6 @@ def _search(args: argparse.Namespace) -> int:
               f"{args.iterations} iterations per trial -> {exp_path}", flush=True)
         grid = tuner.fit()
         rows = results_table(grid)
-    finally:
-        if started:
-            import ray
-
-            ray.shutdown()
     _report(rows, exp_path, f"{exp.scenario} {exp.variant}: return vs beta")
     return 1 if grid.errors else 0
 

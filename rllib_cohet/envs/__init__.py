@@ -11,14 +11,13 @@ from typing import TYPE_CHECKING, Any
 
 from rllib_cohet.envs.obs_layout import ObsLayout
 from rllib_cohet.envs.scenarios import SCENARIOS
-from rllib_cohet.envs.vmas_batch import DEFAULT_MAX_STEPS, VmasBatch, VmasConfig
+from rllib_cohet.envs.vmas_batch import VmasBatch, VmasConfig
 
 if TYPE_CHECKING:
     from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
     from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
 
 __all__ = [
-    "DEFAULT_MAX_STEPS",
     "SCENARIOS",
     "ObsLayout",
     "VmasBatch",
