@@ -36,6 +36,8 @@ import numpy as np
 
 TEAM_RETURN = "env_runners/team_episode_return_mean"
 AGENT_RETURN = "env_runners/agent_mean_episode_return_mean"
+#: The iterations a *final* value averages (:meth:`Run.final`): the last 3 with a value.
+FINAL_ITERATIONS = 3
 ENV_STEPS = "num_env_steps_sampled_lifetime"
 ITERATION = "training_iteration"
 #: Per-agent learner metrics, averaged over agents by :meth:`Run.agent_mean`.
@@ -110,7 +112,7 @@ class Run:
             warnings.simplefilter("ignore", RuntimeWarning)
             return np.nanmean(np.vstack(cols), axis=0)
 
-    def final(self, name: str, last: int = 3) -> float:
+    def final(self, name: str, last: int = FINAL_ITERATIONS) -> float:
         """Mean of the last ``last`` non-NaN values of ``metric(name)`` (NaN if none).
 
         Returns are NaN in iterations where no episode ended; averaging the last few finite

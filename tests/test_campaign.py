@@ -29,7 +29,7 @@ from rllib_cohet.campaign.records import (
     record,
     training_seconds,
 )
-from rllib_cohet.campaign.report import _left_line, verdict, write_report
+from rllib_cohet.campaign.report import _left_line, write_report
 from rllib_cohet.campaign.schedule import (
     RECENT,
     STARTUP_S,
@@ -40,6 +40,7 @@ from rllib_cohet.campaign.schedule import (
     parse_duration,
 )
 from rllib_cohet.campaign.sweep import sweep
+from rllib_cohet.campaign.verdicts import adjusted_verdict, verdict
 from rllib_cohet.settings import ExperimentError
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -345,12 +346,15 @@ def test_report_intervals_and_verdicts(tmp_path):
     # team - hetgppo = 9: s^2/n = (2/3)/4 + 2/2 = 1.1667, se = 1.0801,
     # nu = 1.1667^2 / (0.1667^2 / 3 + 1^2 / 1) = 1.349; t_{.975,1.349} ~ 7.1: 9 +- 7.6
     team = next(line for line in text.splitlines() if "cohet_team - hetgppo" in line)
-    # detectable: (t_{.975,1.349} + t_{.8,1.349}) se = (7.060 + 1.199) 1.0801 = 8.92
-    assert team == ("| sampling | cohet_team - hetgppo | +17.1 | 9 [1.37, 16.6] | 8.92 | "
-                    "reproduced |")
-    # paper 34.86 - 17.81 = +17.05
+    # detectable: (t_{.975,1.349} + t_{.8,1.349}) se = (7.060 + 1.199) 1.0801 = 8.92;
+    # p = 2 (1 - F_{1.349}(9 / 1.0801)) = 0.0401 (scipy's ttest_ind, equal_var=False, agrees);
+    # Holm over the family {team - hetgppo, self - hetgppo} (m = 2): 2 x 0.0401 = 0.080
+    assert team == ("| sampling | cohet_team - hetgppo | +17.1 | 9 [1.37, 16.6] | 0.04 | 8.92 | "
+                    "reproduced | 0.08 | not decidable at this budget |")
+    # paper 34.86 - 17.81 = +17.05; cohet_self's added term is 4x r_ext: not comparable
     self_line = next(line for line in text.splitlines() if "cohet_self - hetgppo" in line)
-    assert "| 0 [" in self_line and self_line.endswith("not decidable at this budget |")
+    assert "| 0 [" in self_line and self_line.endswith(
+        "| not comparable (added term 4x r_ext) | 1 | not comparable |")
     assert "1/294 of the paper's 6e7" in text and "16 of 132" not in text
     # 6 runs left (ippo, hetgppo, cohet_self: seeds 2, 3), each 60 s to start + 34 x 60 / 34;
     # all as long: the longest is the first in the plan's order
@@ -361,7 +365,8 @@ def test_report_intervals_and_verdicts(tmp_path):
     # |added| team 0.02 and self 0.04 are 2x and 4x of it
     table2 = next(line for line in text.splitlines() if line.startswith("| sampling | -0.02"))
     assert table2.endswith("| 0.01 |")
-    assert "(|added| / |r_ext|): sampling cohet_team (2x), sampling cohet_self (4x)." in text
+    assert ("(|added| / |r_ext|): sampling cohet_team (2x), sampling cohet_self (4x, not "
+            "comparable). Above 3x" in text)
     assert (args.docs / "figure3_sampling.png").is_file()
 
 
@@ -403,6 +408,93 @@ def test_verdict_reads_the_interval_against_the_papers_sign():
     assert verdict(above, below, -1.0)[1] == "contradicted"
     assert verdict([1.0, 3.0], [1.0, 3.0], +1.0)[1] == "not decidable at this budget"
     assert verdict([1.0], [2.0, 3.0], +1.0) == ("n/a", "too few seeds")
+    # an added term above 3x r_ext: not comparable, whatever the interval says
+    assert verdict(above, below, -1.0, ratio=84.7)[1] == "not comparable (added term 84.7x r_ext)"
+    assert verdict(above, below, -1.0, ratio=3.0)[1] == "contradicted"  # 3x itself: comparable
+    assert verdict(above, below, -1.0, ratio=NAN)[1] == "contradicted"
+    # the Holm column reads the adjusted p at 0.05
+    assert adjusted_verdict(2.0, 0.049, +1.0) == "reproduced"
+    assert adjusted_verdict(2.0, 0.049, -1.0) == "contradicted"
+    assert adjusted_verdict(2.0, 0.05, +1.0) == "not decidable at this budget"
+    assert adjusted_verdict(2.0, 0.001, +1.0, ratio=5.0) == "not comparable"
+    assert adjusted_verdict(2.0, NAN, +1.0) == "too few seeds"
+
+
+def test_report_not_comparable_holm_and_the_budget_readings(tmp_path):
+    args = _args(tmp_path, "--scenarios", "sampling", "--table3-steps", "0",
+                 "--search-steps", "0")
+
+    def row(variant, seed, agent_return, added=NAN, commit="abc"):
+        beta, mode = ("20", "percent") if variant.startswith("cohet") else ("", "")
+        return RunRecord(f"sampling_{variant}_s{seed}", "table1", "sampling", variant, 3,
+                         beta, mode, "authors" if beta else "", seed, 34, 204000,
+                         agent_return, 3 * agent_return, 10 * added, added, NAN, 60.0, commit)
+
+    # Two seeds a side, s^2 = 2 on every side: se = sqrt(2/2 + 2/2) = sqrt(2), nu = 2, where
+    # Student's t has F(t) = 1/2 + t / (2 sqrt(2 + t^2)), so p = 1 - t / sqrt(2 + t^2).
+    # hetgppo 1, 3 (mean 2: r_ext = 2 / 200 = 0.01 per agent-step);
+    # cohet_team 4, 6, added -0.05 = 5x r_ext: d = 3, t = 2.121320, p = 0.167950;
+    # cohet_self 8, 10, added -0.02 = 2x r_ext: d = 7, t = 4.949747, p = 1 - 4.949747 /
+    # 5.147815 = 0.038476. Holm, m = 2: self 2 x 0.038476 = 0.076952, team max(0.0770, 0.1680)
+    rows = [row("hetgppo", 0, 1.0, commit="abc-dirty"), row("hetgppo", 1, 3.0)]
+    rows += [row("cohet_team", s, v, -0.05) for s, v in enumerate((4.0, 6.0))]
+    rows += [row("cohet_self", s, v, -0.02, commit="def") for s, v in enumerate((8.0, 10.0))]
+    append_records(args.docs / "table1.csv", rows)
+    lines = _report_text(args).splitlines()
+    text = "\n".join(lines)
+
+    def line(what):
+        return next(x for x in lines if f"| {what} |" in x)
+
+    # interval: d +- t_{.975,2} sqrt(2) = d +- 6.084870; detectable (4.302653 + 1.060660)
+    # sqrt(2) = 7.584870
+    assert line("cohet_team - hetgppo") == (
+        "| sampling | cohet_team - hetgppo | +17.1 | 3 [-3.08, 9.08] | 0.17 | 7.58 | "
+        "not comparable (added term 5x r_ext) | 0.17 | not comparable |")
+    assert line("cohet_self - hetgppo") == (
+        "| sampling | cohet_self - hetgppo | +13.9 | 7 [0.915, 13.1] | 0.038 | 7.58 | "
+        "reproduced | 0.077 | not decidable at this budget |")
+    # team - self (d = -4, t = 2.828427, p = 1 - 2.828427 / sqrt(10) = 0.105573) is outside
+    # the Holm family, and not comparable through cohet_team
+    assert line("cohet_team - cohet_self").endswith(
+        "| -4 [-10.1, 2.08] | 0.11 | 7.58 | not comparable (added term 5x r_ext) | | "
+        "not comparable |")
+    assert "family of the 2 CoHet - HetGPPO comparisons" in text
+    assert "sampling cohet_team (5x, not comparable), sampling cohet_self (2x)." in text
+    # both budget readings: 204,000 = 6e7 / 294 = 1.02 x 2e5
+    assert "(1/294 of the paper's 6e7 under reading A, 1.02x its 2e5 under reading B)" in text
+    assert "**Reading B** (the caption, literally): **2e5 env steps per run**" in text
+    # final: the last 3 of 34 iterations, 30 sub-envs of 200-step episodes
+    assert ("iterations 32-34 of 34, the episodes that ended in env steps 186,000-204,000"
+            in text and "that is 30 episodes per iteration and 90 per seed" in text)
+    # provenance: 6 rows from 3 commits, one of them -dirty
+    assert ("Table 1: 6 rows from 3 commits, 1 of them `-dirty`: sampling_hetgppo_s0 "
+            "(abc-dirty)." in text)
+    # the metric note, and sampling's scale row (HetGPPO's mean 2 beside the paper's 17.81)
+    assert "`episode_reward_mean`" in text and "| sampling | 17.81 | 2 |  | none known" in text
+    assert "never reached" not in text and "never tested" not in text
+
+
+def test_final_values_average_only_the_episodes_of_their_iterations():
+    """What the report says *final* averages: RLlib's default smoothing window, and an
+    iteration's episode-return mean that holds that iteration's episodes only."""
+    from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
+    from ray.rllib.utils.metrics.metrics_logger import MetricsLogger
+
+    from rllib_cohet.campaign.constants import SMOOTHING_EPISODES
+    from rllib_cohet.runs import FINAL_ITERATIONS
+
+    assert AlgorithmConfig().metrics_num_episodes_for_smoothing == SMOOTHING_EPISODES == 100
+    assert FINAL_ITERATIONS == 3
+    runner, algo = MetricsLogger(root=False), MetricsLogger(root=True)  # as RLlib builds them
+    means = []
+    for it in range(4):  # 30 episodes an iteration, returns it*100 + 0..29 (mean it*100 + 14.5)
+        for e in range(30):
+            runner.log_value("ret", float(100 * it + e), window=SMOOTHING_EPISODES)
+        algo.aggregate([runner.reduce()], key="env_runners")
+        means.append(float(algo.reduce()["env_runners"]["ret"]))
+    # a 100-episode window across iterations would give (0..29, 100..129, 200..229, 300..309)
+    assert means == pytest.approx([14.5, 114.5, 214.5, 314.5])
 
 
 def test_training_seconds_come_from_tune_over_resumes():

@@ -10,10 +10,12 @@ import pytest
 
 from rllib_cohet.campaign.statistics import (
     Interval,
+    holm_adjust,
     mean_interval,
     welch_detectable,
     welch_difference,
     welch_dof,
+    welch_p_value,
 )
 
 
@@ -94,3 +96,45 @@ def test_welch_detectable_difference():
     assert math.isnan(welch_detectable([1.0], [2.0, 3.0]))  # one seed on a side
     with pytest.raises(ValueError, match=r"power must be in \(0, 1\), got 80"):
         welch_detectable([0.0, 2.0], [1.0, 3.0], power=80)
+
+
+def test_welch_p_value_by_hand_at_two_degrees_of_freedom():
+    # a = [1, 3], b = [4, 6]: d = -3, s^2 = 2 each, se = sqrt(2/2 + 2/2) = sqrt(2), nu = 2;
+    # |t| = 3 / sqrt(2) = 2.121320. Student's t CDF at nu = 2: F(t) = 1/2 + t / (2 sqrt(2 + t^2)),
+    # so p = 1 - t / sqrt(2 + t^2) = 1 - 2.121320 / 2.549510 = 0.167950
+    assert welch_p_value([1.0, 3.0], [4.0, 6.0]) == pytest.approx(0.167950, abs=1e-6)
+    # the p-value of the test whose interval welch_difference gives: below 0.05 exactly
+    # when the 95% interval excludes 0
+    far = ([10.0, 11.0, 12.0, 11.0], [1.0, 2.0, 1.5, 1.0])
+    assert welch_p_value(*far) < 0.05 and welch_difference(*far).excludes_zero
+    near = ([1.0, 2.0, 3.0, 4.0], [2.0, 4.0, 6.0])
+    assert welch_p_value(*near) > 0.05 and not welch_difference(*near).excludes_zero
+    from scipy.stats import ttest_ind
+
+    assert welch_p_value(*near) == pytest.approx(ttest_ind(*near, equal_var=False).pvalue)
+
+
+def test_welch_p_value_edge_cases():
+    assert welch_p_value([2.0, 2.0], [1.0, 1.0]) == 0.0  # no spread, means differ
+    assert welch_p_value([2.0, 2.0], [2.0, 2.0, math.nan]) == 1.0  # no spread, equal means
+    assert math.isnan(welch_p_value([2.0], [1.0, 3.0]))  # one seed on a side
+
+
+def test_holm_adjust_by_hand():
+    # sorted: 0.005 (4th), 0.01 (1st), 0.03 (3rd), 0.04 (2nd); m = 4:
+    # 4 x 0.005 = 0.02; 3 x 0.01 = 0.03; 2 x 0.03 = 0.06; 1 x 0.04 = 0.04 -> max(0.06, 0.04)
+    assert holm_adjust([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    # capped at 1: 2 x 0.5 = 1, then max(1, 0.6) = 1
+    assert holm_adjust([0.5, 0.6]) == pytest.approx([1.0, 1.0])
+    # a NaN stays NaN and leaves the family: m = 2, 2 x 0.01 = 0.02, max(0.02, 1 x 0.02)
+    out = holm_adjust([math.nan, 0.02, 0.01])
+    assert math.isnan(out[0]) and out[1:] == pytest.approx([0.02, 0.02])
+    assert holm_adjust([]) == [] and holm_adjust([0.2]) == [0.2]
+    with pytest.raises(ValueError, match=r"p-values must be in \[0, 1\], got 1.5"):
+        holm_adjust([0.1, 1.5])
+
+
+def test_holm_adjust_agrees_with_statsmodels():
+    multitest = pytest.importorskip("statsmodels.stats.multitest")
+    p = [0.001, 0.2, 0.013, 0.04, 0.0049, 0.5, 0.011]
+    assert holm_adjust(p) == pytest.approx(list(multitest.multipletests(p, method="holm")[1]))

@@ -34,3 +34,10 @@ STOP_FILE = "STOP"
 RUN_INPUTS = ("rllib_cohet", "configs", "benchmarks", "tune_experiments", "pyproject.toml")
 #: The beta modes of the search, in the order searched.
 BETA_MODES = ("percent", "plain")
+#: RLlib's ``metrics_num_episodes_for_smoothing`` (its AlgorithmConfig default; no config of
+#: the project sets it): the most episodes of one iteration ``VmasEnvRunner.get_metrics``
+#: averages into that iteration's return.
+SMOOTHING_EPISODES = 100
+#: Scenarios with a ``done`` condition (the goal reached) in VMAS: their episodes can end
+#: before ``max_steps``, so an iteration can finish more episodes than it has sub-envs.
+ENDS_EARLY = ("navigation", "reverse_transport", "joint_passage")

@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
-#: The paper's budget per run: 1000 iterations x 60000 env steps.
-PAPER_BUDGET = 1000 * 60000
+#: Reading A of the paper's budget per run (its text: a batch of 60000 env steps, Figure 4
+#: "after 1000 iterations"): 1000 iterations x 60000 env steps.
+PAPER_BUDGET_A = 1000 * 60000
+#: Reading B (Table 1's caption taken literally, "after 2 x 10^5 environment steps"): 2e5 env
+#: steps per run in all, about 3.3 iterations of 60000. Neither reading is established.
+PAPER_BUDGET_B = 200_000
 #: The paper's Table 1 (mean episodic reward after 2e5 environment steps).
 PAPER_TABLE1 = {
     "flocking": {"ippo": -0.73, "hetgppo": -0.49, "cohet_team": 0.41, "cohet_self": 0.28},
@@ -35,3 +39,43 @@ FULL_ITERATION = (
     "configs/reference/sampling_team.yaml --stop '{\"training_iteration\": 2}'`). 1000 "
     "iterations are therefore about 35 hours per run there, 96 runs about 3400 core-hours."
 )
+
+#: What the paper's Table 1 reports, as the authors' code computes it.
+PAPER_METRIC = (
+    "The paper's Table 1 reports RLlib's `episode_reward_mean` (RLlib 2.1, old API stack) "
+    "over training episodes, i.e. with stochastic actions. VMAS 1.2.11's RLlib wrapper hands "
+    "RLlib the mean of the agents' rewards at each step, so per episode that figure is the sum "
+    "over steps of the mean reward over agents. Ours, *agent return*, is "
+    "`env_runners/agent_mean_episode_return_mean`: an episode's extrinsic return summed over "
+    "agents and divided by their number, over training episodes with stochastic actions: per "
+    "episode the same quantity. What differs is which episodes are averaged (RLlib 2.1 "
+    "reports recent episodes within its smoothing window, 100 by default; ours: *final* "
+    "above), the budget, and the VMAS version that scores the episodes (below)."
+)
+#: Per scenario, what still separates our return scale from the paper's, and why (VMAS 1.2.x,
+#: which the authors pinned at 1.2.11 / 1.2.12, against the 1.5.2 run here).
+SCALE_CAUSES = {
+    "flocking": "none known: no reward or physics change between VMAS 1.2.x and 1.5.2; the "
+                "gap is the budget's and the profile's.",
+    "navigation": "reward code unchanged; but an agent's return is bounded near its start-goal "
+                  "distance plus the final reward (about 1.1), and the paper reports 2.93 "
+                  "(IPPO, Table 1) and up to 2.97 (Table 3): its navigation figure is "
+                  "probably not a per-agent mean (*unclear*).",
+    "reverse_transport": "VMAS 1.2.x ignores `package_mass` (the package weighs 50 whatever "
+                         "the config says) and uses the world defaults substeps 1 and "
+                         "collision_force 100; 1.5.2 honours the mass and uses substeps 5 and "
+                         "collision_force 500: another task's physics, with no known factor "
+                         "between the scales.",
+    "sampling": "none known: no reward or physics change between VMAS 1.2.x and 1.5.2; the "
+                "gap is the budget's and the profile's.",
+    "joint_passage": "VMAS 1.2.x counts each wall contact once per passage box (14 boxes; the "
+                     "penalty loop sits inside the loop over boxes): -0.06 per contact becomes "
+                     "about -0.84 per sphere per step, which fits the paper's -55 to -112. "
+                     "1.5.2 counts it once, so our returns are near +0.7.",
+    "simple_spread": "from VMAS 1.2.13 every agent receives the sum of the old per-agent "
+                     "rewards, so our returns are n_agents (3) x those of 1.2.11 (ours / 3 is "
+                     "on the paper's scale); 1.2.11 also gave all sub-envs one landmark "
+                     "layout.",
+}
+#: Scenarios whose returns here are n_agents x those of the VMAS the paper ran (SCALE_CAUSES).
+SCALED_BY_AGENTS = ("simple_spread",)

@@ -9,9 +9,10 @@ Written at the end of every sweep and by ``rllib reproduce --report-only``. Read
 
 Statistics (:mod:`rllib_cohet.campaign.statistics`): per cell the mean, the sample std and
 Student's t 95% interval over seeds; per scenario the difference of two variants' means
-with Welch's 95% interval. A claim of the paper (the sign of a difference in its Table 1) is
-*reproduced* when our interval excludes 0 on the paper's side, *contradicted* when it
-excludes 0 on the other side, and *not decidable at this budget* when it contains 0.
+with Welch's 95% interval and the p-value of the same test, Holm-adjusted over the family of
+CoHet-minus-HetGPPO comparisons. A claim of the paper (the sign of a difference in its Table
+1) is *reproduced*, *contradicted*, *not decidable at this budget* or *not comparable* (the
+added term dominates the reward; :mod:`rllib_cohet.campaign.verdicts`).
 
 :func:`write_report` joins one function per section of the page, in its order.
 """
@@ -28,23 +29,48 @@ from pathlib import Path
 
 import numpy as np
 
-from rllib_cohet.campaign.constants import COHET, SCENARIOS, SEARCH_CSV, TABLES, VARIANTS
+from rllib_cohet.campaign.constants import (
+    COHET,
+    ENDS_EARLY,
+    SCENARIOS,
+    SEARCH_CSV,
+    SMOOTHING_EPISODES,
+    TABLES,
+    VARIANTS,
+)
 from rllib_cohet.campaign.figures import curve_figure, search_figure
 from rllib_cohet.campaign.job import Job
 from rllib_cohet.campaign.options import CampaignOptions
 from rllib_cohet.campaign.paper import (
     CLAIMS,
     FULL_ITERATION,
-    PAPER_BUDGET,
+    PAPER_BUDGET_A,
+    PAPER_BUDGET_B,
+    PAPER_METRIC,
     PAPER_TABLE1,
     PAPER_TABLE2,
     PAPER_TABLE3,
+    SCALE_CAUSES,
+    SCALED_BY_AGENTS,
 )
 from rllib_cohet.campaign.plan import chosen_beta, done_keys, finished_rows, plan
 from rllib_cohet.campaign.records import RunRecord, SearchRecord, read_curve, read_records
 from rllib_cohet.campaign.schedule import format_duration, job_seconds
-from rllib_cohet.campaign.statistics import mean_interval, welch_detectable, welch_difference
+from rllib_cohet.campaign.statistics import (
+    holm_adjust,
+    mean_interval,
+    welch_detectable,
+    welch_p_value,
+)
 from rllib_cohet.campaign.sweep_log import read_log
+from rllib_cohet.campaign.verdicts import (
+    NOT_COMPARABLE,
+    NOT_COMPARABLE_RATIO,
+    adjusted_verdict,
+    dominated,
+    verdict,
+)
+from rllib_cohet.runs import FINAL_ITERATIONS
 
 
 @dataclass(frozen=True)
@@ -88,22 +114,38 @@ def _cell(values: Sequence[float]) -> str:
     return f"{ci.estimate:.3g} ± {std:.2g} {band} (n={len(x)})"
 
 
-def verdict(a: Sequence[float], b: Sequence[float], paper_sign: float) -> tuple[str, str]:
-    """(Welch interval text, claim verdict) for mean(a) - mean(b) against the paper's sign."""
-    a, b = [v for v in a if v == v], [v for v in b if v == v]
-    if len(a) < 2 or len(b) < 2:
-        return "n/a", "too few seeds"
-    ci = welch_difference(a, b)
-    text = f"{ci.estimate:.3g} [{ci.low:.3g}, {ci.high:.3g}]"
-    if not ci.excludes_zero:
-        return text, "not decidable at this budget"
-    return text, "reproduced" if (ci.estimate > 0) == (paper_sign > 0) else "contradicted"
+def _finite(values: Sequence[float]) -> list[float]:
+    return [v for v in values if v == v]
+
+
+def _r_ext_scale(rec: _Records, scenario: str) -> float:
+    """HetGPPO's final agent return per agent-step of the episode (signed; NaN: no rows)."""
+    het = _finite([r.agent_return for r in rec.groups.get((scenario, "hetgppo"), [])])
+    return float(np.mean(het)) / rec.episode if het else math.nan
+
+
+def _added_ratio(rec: _Records, scenario: str, label: str) -> float:
+    """|mean added term| / |r_ext scale| per agent-step of one Table-1 cell (NaN: no r_int,
+    e.g. IPPO and HetGPPO, or no HetGPPO rows; inf where the r_ext scale is 0)."""
+    added = _finite([r.r_int_added for r in rec.groups.get((scenario, label), [])])
+    r_ext = _r_ext_scale(rec, scenario)
+    if not added or r_ext != r_ext:
+        return math.nan
+    size = abs(float(np.mean(added)))
+    return size / abs(r_ext) if r_ext else (math.inf if size else math.nan)
+
+
+def _sci(x: float) -> str:
+    """6e7 for 60000000."""
+    return f"{x:.0e}".replace("e+0", "e").replace("e+", "e")
 
 
 def _budget(iterations: int, batch: int) -> str:
     steps = iterations * batch
     return (f"{iterations} iterations x {batch:,} = {steps:,} env steps per run "
-            f"(1/{PAPER_BUDGET / steps:.0f} of the paper's 6e7)")
+            f"(1/{PAPER_BUDGET_A / steps:.0f} of the paper's {_sci(PAPER_BUDGET_A)} under "
+            f"reading A, {steps / PAPER_BUDGET_B:.3g}x its {_sci(PAPER_BUDGET_B)} under "
+            "reading B)")
 
 
 def _left_line(missing: Sequence, seconds: Sequence[float | None]) -> list[str]:
@@ -127,13 +169,26 @@ def _header(rec: _Records) -> list[str]:
         "Written by `rllib reproduce --report-only` from the CSVs in "
         f"[`{rec.rel}/`]({rec.rel}/) (one row per finished run). Do not edit by hand: rerun "
         f"it. Written {datetime.date.today().isoformat()}.", "",
-        "## The budget", "",
-        "The paper trains with a batch of 60000 env steps for 1000 iterations, and says each "
-        "of its 1000 episodes lasted at most 200 steps; Table 1's caption says \"after 2 x "
-        "10^5 environment steps\". These agree if one iteration collects one 200-step "
-        "episode in each of 300 sub-envs: 1000 x 200 = 2e5 steps along one environment's "
-        "timeline, and **1000 x 60000 = 6e7 env steps in total per run**. Every budget below "
-        "is in env steps in total and as a fraction of 6e7.", "",
+        "## The budget: two readings", "",
+        "The paper does not pin its budget down: its text gives a batch of 60000 env steps, "
+        "\"1000 episodes\" of at most 200 steps and, for Figure 4, \"after 1000 "
+        "iterations\"; Table 1's caption says \"after 2 x 10^5 environment steps\". Neither "
+        "reading below is established.", "",
+        f"- **Reading A** (the text): 1000 iterations x 60000 = **{_sci(PAPER_BUDGET_A)} env "
+        "steps per run**; the caption's 2e5 is then one sub-env's timeline (1000 x 200, one "
+        "200-step episode in each of 300 sub-envs per iteration).",
+        f"- **Reading B** (the caption, literally): **{_sci(PAPER_BUDGET_B)} env steps per "
+        "run** in all, about 3.3 iterations of 60000, which contradicts Figure 4's 1000 "
+        "iterations.", "",
+        "What each means for the verdicts below. Under A, a run here is a small fraction of a "
+        "paper run: a verdict tests the claim early in training, a *not decidable* one says "
+        "nothing about the claim at 6e7, and returns far from the paper's are expected where "
+        "our curves (Figure 3) still rise at the end. Under B, a run here has the paper's "
+        "budget, with as many gradient steps per env step as its settings (*Profile* below): "
+        "a verdict tests the claim at the paper's own budget, and what still separates our "
+        "numbers from the paper's is the reward scale of the VMAS version (*The metric*) and "
+        "the reference profile (docs/reference_profile.md). Every budget below is given "
+        "against both readings.", "",
     ]
 
 
@@ -154,10 +209,45 @@ def _budget_lines(o: CampaignOptions) -> list[str]:
         f"{o.minibatch or 4096} and epochs {o.epochs or 'the profile values (40-45)'}, "
         "so each env step gets the authors' epochs and gradient steps; the policy is "
         "updated 10x as often, on 10x smaller batches.",
-        "- A *final* value is the mean of a run's last 3 iterations (here 90 episodes per "
-        "seed). Returns are extrinsic; *agent* return = team return / agents.",
-        "- Each row's `commit` is the code its (last) subprocess started from; `-dirty`: with "
-        "uncommitted changes to what a run executes (the package, configs, scripts).",
+        *_final_lines(o),
+    ]
+
+
+def _final_lines(o: CampaignOptions) -> list[str]:
+    """What a *final* value averages, as the code computes it (rllib_cohet.runs.Run.final,
+    VmasEnvRunner.get_metrics)."""
+    n, k, episode = o.iterations(o.steps), FINAL_ITERATIONS, o.batch // o.envs
+    fixed = [s for s in SCENARIOS if s not in ENDS_EARLY]
+    return [
+        f"- A *final* value is the mean of a run's last {k} iterations' values (Table 1: "
+        f"iterations {n - k + 1}-{n} of {n}, the episodes that ended in env steps "
+        f"{(n - k) * o.batch:,}-{n * o.batch:,}). An iteration's return is the mean over "
+        "the episodes that ended in that iteration, its last "
+        f"{SMOOTHING_EPISODES} at most (`VmasEnvRunner.get_metrics` logs them with the window "
+        f"`metrics_num_episodes_for_smoothing`, RLlib's default {SMOOTHING_EPISODES}; RLlib's "
+        "`MetricsLogger` empties a mean when it reduces an iteration's results, so no episode "
+        "of an earlier iteration enters). Where every episode runs its "
+        f"{episode} steps ({', '.join(fixed)}: no done condition) that is {o.envs} "
+        f"episodes per iteration and {k * o.envs} per seed; where an episode can end at its "
+        f"goal ({', '.join(ENDS_EARLY)}) more, each episode that ended counted once. r_int "
+        "and the dynamics loss are per iteration means over its train batch, averaged over "
+        f"the same {k} iterations. Returns are extrinsic; *agent* return = team return / "
+        "agents.",
+    ]
+
+
+def _provenance(rec: _Records) -> list[str]:
+    """Which code produced the rows: commits per table, and the ``-dirty`` rows of Table 1."""
+    def commits(rows: Sequence) -> str:
+        return f"{len(rows)} rows from {len({r.commit for r in rows})} commits"
+
+    dirty = [r for r in rec.t1 if r.commit.endswith("-dirty")]
+    listed = (": " + ", ".join(f"{r.key} ({r.commit})" for r in dirty)) if dirty else ""
+    return [
+        "- Provenance: each row's `commit` is the code its (last) subprocess started from; "
+        "`-dirty`: with uncommitted changes to what a run executes (the package, configs, "
+        f"scripts). Table 1: {commits(rec.t1)}, {len(dirty)} of them `-dirty`{listed}. "
+        f"Table 3: {commits(rec.t3)}. Beta search: {commits(rec.searched)}.",
     ]
 
 
@@ -172,6 +262,7 @@ def _campaign_lines(rec: _Records) -> list[str]:
     more = f" and {len(missing) - 12} more" if len(missing) > 12 else ""
     listed = f"; missing: {', '.join(j.key for j in missing[:12])}{more}" if missing else ""
     return [
+        *_provenance(rec),
         f"- Campaign: {len(jobs) - len(missing)} of {len(jobs)} jobs done{listed}.",
         *_left_line(missing, [job_seconds(j, o, rows) for j in missing]),
         "- Sweeps: " + ("; ".join(f"{s['date']} at {s['commit']}: `{s['command']}`"
@@ -197,17 +288,25 @@ def _table1(rec: _Records) -> list[str]:
     return L
 
 
-def _differences(rec: _Records) -> list[str]:
-    L = ["", "## Differences of means against HetGPPO (Welch 95% interval)", "",
-         "Verdict per claim: *reproduced* (our interval excludes 0 on the side of the "
-         "paper's Table 1), *contradicted* (it excludes 0 on the other side), *not "
-         "decidable at this budget* (it contains 0). The paper's claim is that both CoHet "
-         "variants beat HetGPPO in all six scenarios. *Detectable* is the smallest true "
-         "difference these seeds would find with 80% power (Welch's test at 95%, the "
-         "variances observed: (t_{0.975,ν} + t_{0.8,ν}) se): what a verdict of *not "
-         "decidable* could have missed.", "",
-         "| scenario | difference | paper | ours [95% CI] | detectable | verdict |",
-         "|---|---|---|---|---|---|"]
+def _metric(rec: _Records) -> list[str]:
+    """The paper's metric against ours, and per scenario what still separates the scales."""
+    L = ["", "## The metric: the paper's and ours", "", PAPER_METRIC, "",
+         "| scenario | HetGPPO, paper | HetGPPO, ours | on the paper's VMAS | what still "
+         "differs, and why |", "|---|---|---|---|---|"]
+    for s in rec.options.scenarios:
+        rs = rec.groups.get((s, "hetgppo"), [])
+        ours = _finite([r.agent_return for r in rs])
+        mean = float(np.mean(ours)) if ours else math.nan
+        rescaled = (f"{mean / rs[0].n_agents:.3g} (ours / {rs[0].n_agents})"
+                    if s in SCALED_BY_AGENTS and ours else "")
+        L.append(f"| {s} | {PAPER_TABLE1[s]['hetgppo']} | {mean:.3g} | {rescaled} | "
+                 f"{SCALE_CAUSES[s]} |")
+    return L
+
+
+def _comparisons(rec: _Records) -> list[dict]:
+    """Every difference the report checks, with its Welch test and the Holm family's p."""
+    rows = []
     groups = rec.groups
     for s in rec.options.scenarios:
         by = {label: [r.agent_return for r in rs] for (scen, label), rs in groups.items()
@@ -216,11 +315,62 @@ def _differences(rec: _Records) -> list[str]:
         for a, b in pairs:
             if a not in by or b not in by:
                 continue
-            sign = PAPER_TABLE1[s][a.split(" (")[0]] - PAPER_TABLE1[s][b]
-            text, v = verdict(by[a], by[b], sign)
-            delta = welch_detectable(by[a], by[b])
-            L.append(f"| {s} | {a} - {b} | {sign:+.3g} | {text} | "
-                     f"{'n/a' if delta != delta else f'{delta:.3g}'} | {v} |")
+            ratios = _finite([_added_ratio(rec, s, x) for x in (a, b)
+                              if x.split(" (")[0] in COHET])
+            ratio = max(ratios) if ratios else math.nan
+            rows.append({
+                "scenario": s, "a": a, "b": b, "ratio": ratio,
+                "sign": PAPER_TABLE1[s][a.split(" (")[0]] - PAPER_TABLE1[s][b],
+                "family": a.split(" (")[0] in COHET and b == "hetgppo",
+                "p": welch_p_value(by[a], by[b]), "a_values": by[a], "b_values": by[b]})
+    family = [row for row in rows if row["family"]]
+    for row, p in zip(family, holm_adjust([row["p"] for row in family]), strict=True):
+        row["p_holm"] = p
+    return rows
+
+
+def _p(p: float) -> str:
+    return "n/a" if p != p else f"{p:.2g}"
+
+
+def _differences(rec: _Records) -> list[str]:
+    rows = _comparisons(rec)
+    m = sum(row["family"] and row["p"] == row["p"] for row in rows)
+    L = ["", "## Differences of means against HetGPPO (Welch 95% interval)", "",
+         "Verdict per claim: *reproduced* (our interval excludes 0 on the side of the "
+         "paper's Table 1), *contradicted* (it excludes 0 on the other side), *not "
+         "decidable at this budget* (it contains 0), *not comparable* (a CoHet side's added "
+         f"term beta r_int is more than {NOT_COMPARABLE_RATIO:g}x |r_ext| per agent-step, "
+         "Table 2: that reward is mostly the intrinsic term, so its return tests that "
+         f"configuration's beta, not the paper's claim; at {NOT_COMPARABLE_RATIO:g}x the "
+         f"added term is {NOT_COMPARABLE_RATIO / (NOT_COMPARABLE_RATIO + 1):.0%} of the "
+         "reward's magnitude, and Table 2's r_ext scale is a lower bound on mean "
+         "|r_ext|, so ratios of 1-2 can be its slack; `rllib_cohet/campaign/verdicts.py`). "
+         "The paper's claim is that both CoHet "
+         "variants beat HetGPPO in all six scenarios. *p* is the two-sided p-value of the "
+         "same Welch test (p < 0.05 exactly when the interval excludes 0). *Holm*: the "
+         f"p-value Holm-adjusted over the family of the {m} CoHet - HetGPPO comparisons "
+         "below (the authors' and the searched betas), and the verdict it gives at 0.05; "
+         "the other rows are outside that family. *Detectable* is the smallest true "
+         "difference these seeds would find with 80% power (Welch's test at 95%, the "
+         "variances observed: (t_{0.975,ν} + t_{0.8,ν}) se): what a verdict of *not "
+         "decidable* could have missed.", "",
+         "| scenario | difference | paper | ours [95% CI] | p | detectable | verdict | "
+         "Holm p | Holm verdict |", "|---|---|---|---|---|---|---|---|---|"]
+    for row in rows:
+        a, b = row["a_values"], row["b_values"]
+        text, v = verdict(a, b, row["sign"], row["ratio"])
+        delta = welch_detectable(a, b)
+        if row["family"]:
+            est = float(np.mean(_finite(a)) - np.mean(_finite(b)))
+            holm = (f"{_p(row['p_holm'])} | "
+                    f"{adjusted_verdict(est, row['p_holm'], row['sign'], row['ratio'])}")
+        else:
+            holm = "| outside the family" if not dominated(row["ratio"]) else \
+                f"| {NOT_COMPARABLE}"
+        L.append(f"| {row['scenario']} | {row['a']} - {row['b']} | {row['sign']:+.3g} | "
+                 f"{text} | {_p(row['p'])} | "
+                 f"{'n/a' if delta != delta else f'{delta:.3g}'} | {v} | {holm} |")
     return L
 
 
@@ -242,14 +392,13 @@ def _table2(rec: _Records) -> list[str]:
             continue
         cells = [_cell([r.r_int_added for r in rs[v]]) for v in COHET]
         cells += [_cell([r.r_int_raw for r in rs[v]]) for v in COHET]
-        het = [r.agent_return for r in groups.get((s, "hetgppo"), [])]
-        r_ext = float(np.mean(het)) / rec.episode if het else math.nan
         L.append(f"| {s} | " + " | ".join(cells) + f" | {PAPER_TABLE2[s][0]} | "
-                 f"{PAPER_TABLE2[s][1]} | {r_ext:.3g} |")
+                 f"{PAPER_TABLE2[s][1]} | {_r_ext_scale(rec, s):.3g} |")
         for v in COHET:
-            added = abs(float(np.mean([r.r_int_added for r in rs[v]]))) if rs[v] else 0.0
-            if added > abs(r_ext):  # False where r_ext is nan
-                dwarfed.append(f"{s} {v} ({added / abs(r_ext):.3g}x)")
+            ratio = _added_ratio(rec, s, v)
+            if ratio > 1:  # False where it is nan
+                mark = ", not comparable" if dominated(ratio) else ""
+                dwarfed.append(f"{s} {v} ({ratio:.3g}x{mark})")
     return L + _dwarfed_note(dwarfed)
 
 
@@ -258,11 +407,15 @@ def _dwarfed_note(dwarfed: list[str]) -> list[str]:
         return []
     return ["", "Where |added| is larger than |r_ext|, the intrinsic term is the larger part "
             "of the reward CoHet trains on at the authors' beta (|added| / |r_ext|): "
-            + ", ".join(dwarfed) + ". Here r_int enters the reward before GAE, as "
-            "Algorithm 1 says (r_total = r_ext + beta r_int); in the authors' most complete "
-            "code it was added after GAE and never reached the PPO update "
-            "(docs/reference_profile.md), so their beta was never tested at this scale. The "
-            "beta search below runs the same variants at other betas."]
+            + ", ".join(dwarfed) + f". Above {NOT_COMPARABLE_RATIO:g}x the verdicts call the "
+            "cell *not comparable*. Here r_int enters the reward before GAE, as Algorithm 1 "
+            "says (r_total = r_ext + beta r_int), so it reaches the PPO update. In the "
+            "authors' code it depends on the version: their master branch adds beta r_int "
+            "after GAE has produced the advantages and value targets, where it does not reach "
+            "the update; their branch `gae-post` (commit 1842a02, 2023-10-31) adds it before "
+            "GAE, as Algorithm 1 says. Which version produced the paper is not known "
+            "(docs/reference_profile.md). The beta search below runs the same variants at "
+            "other betas."]
 
 
 def _curves(docs: Path, records: list[RunRecord]) -> dict[str, list[dict]]:
@@ -353,7 +506,8 @@ def _full_budget() -> list[str]:
     return [
         "", "## What a full-budget run needs", "", FULL_ITERATION, "",
         "```bash",
-        "# one GPU machine: VMAS and the learner on CUDA, the authors' batch, 1000 iterations",
+        "# reading A of the budget. One GPU machine: VMAS and the learner on CUDA, the",
+        "# authors' batch, 1000 iterations",
         "OMP_NUM_THREADS=1 rllib reproduce --steps 60000000 --batch 60000 --envs 300 \\",
         "    --search-steps 6000000 --table3-steps 60000000 --jobs 1 \\",
         "    --set environment.device=cuda --set runner.num_gpus_per_learner=1",
@@ -415,7 +569,7 @@ def write_report(options: CampaignOptions) -> Path:
     options.docs.mkdir(parents=True, exist_ok=True)
     rec = _records(options)
     lines = [*_header(rec), *_budget_lines(rec.options), *_campaign_lines(rec),
-             *_table1(rec), *_differences(rec), *_table2(rec), *_figures(rec),
+             *_table1(rec), *_metric(rec), *_differences(rec), *_table2(rec), *_figures(rec),
              *_table3(rec), *_beta_search(rec), *_full_budget(),
              *_project_profile(options.results_md)]
     options.results_md.write_text("\n".join(lines) + "\n")

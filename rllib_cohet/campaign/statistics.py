@@ -21,6 +21,19 @@ approximation
 
 which says how large an effect a "contains 0" verdict could have missed.
 
+The two-sided p-value of the same Welch test (the same t statistic and ν as the interval, so
+p < 1 - level exactly when the interval excludes 0) is
+
+    p = 2 · (1 - F_ν(|d| / se)),   F_ν the CDF of Student's t with ν degrees of freedom.
+
+Over a family of m such tests, Holm's step-down adjustment (Holm 1979) controls the
+family-wise error rate without assuming the tests independent: with the p-values sorted,
+p_(1) <= ... <= p_(m),
+
+    p̃_(i) = max_{j <= i} min(1, (m - j + 1) · p_(j)),
+
+and a test is rejected at level alpha when p̃ < alpha.
+
 An interval needs at least two values (one value: a NaN interval). When both samples have
 zero spread, se = 0 and the interval is the point d (ν is then undefined and reported as
 NaN). ``scipy`` (a Ray dependency) gives the t quantiles.
@@ -123,6 +136,45 @@ def welch_detectable(a: Sequence[float], b: Sequence[float], level: float = 0.95
         return 0.0
     dof = welch_dof(xa, xb)
     return (_t(level, dof) + _t(2 * power - 1, dof)) * se
+
+
+def welch_p_value(a: Sequence[float], b: Sequence[float]) -> float:
+    """Two-sided p-value of Welch's test of mean(a) = mean(b) (module docstring).
+
+    NaN when a side has fewer than two finite values; with no spread on either side
+    (se = 0), 0 when the means differ and 1 when they are equal.
+    """
+    xa, xb = _finite(a), _finite(b)
+    if len(xa) < 2 or len(xb) < 2:
+        return math.nan
+    diff = statistics.fmean(xa) - statistics.fmean(xb)
+    se = math.sqrt(sum(_variances_of_means(xa, xb)))
+    if se == 0:
+        return 0.0 if diff != 0 else 1.0
+    from scipy.stats import t
+
+    return float(2 * t.sf(abs(diff) / se, welch_dof(xa, xb)))
+
+
+def holm_adjust(p_values: Sequence[float]) -> list[float]:
+    """Holm's step-down adjusted p-values, in the order given (module docstring).
+
+    NaN p-values (a test with too few seeds) stay NaN and are not counted in the family's m.
+
+    Raises:
+        ValueError: a p-value outside [0, 1].
+    """
+    bad = [p for p in p_values if p == p and not 0 <= p <= 1]
+    if bad:
+        raise ValueError(f"p-values must be in [0, 1], got {bad[0]}")
+    order = sorted((i for i, p in enumerate(p_values) if p == p), key=lambda i: p_values[i])
+    m = len(order)
+    adjusted = [math.nan] * len(p_values)
+    running = 0.0
+    for rank, i in enumerate(order):  # rank j - 1 of the sorted p_(j)
+        running = max(running, min(1.0, (m - rank) * p_values[i]))
+        adjusted[i] = running
+    return adjusted
 
 
 def welch_dof(a: Sequence[float], b: Sequence[float]) -> float:
