@@ -140,7 +140,7 @@ def build_ppo_config(
                   num_gpus_per_learner=runner.num_gpus_per_learner,
                   learner_class=COHET_LEARNERS[parts.learner] if run.intrinsic else parts.learner,
                   learner_config_dict=learner_config)
-        .fault_tolerance(**dataclasses.asdict(run.fault_tolerance))
+        .fault_tolerance(**run.fault_tolerance.env_runners())
         .debugging(seed=runner.seed)
     )
     if runner.callbacks is not None:

@@ -421,10 +421,12 @@ class RunnerSettings(Section):
 
 @dataclass(frozen=True)
 class FaultToleranceSettings(Section):
-    """Restarting crashed remote EnvRunners (``PPOConfig.fault_tolerance``).
+    """Restarting crashed remote EnvRunners (``PPOConfig.fault_tolerance``) and lost trials.
 
     A crashed runner is recreated and gets the current weights (its state is only its
-    module's weights and its env).
+    module's weights and its env). A trial whose process dies (its node lost, an OOM kill, an
+    exception) is restarted by Tune from its last checkpoint, on any node with room
+    (``max_trial_failures``: ``tune.FailureConfig(max_failures=...)``; docs/cluster.md).
     """
 
     SECTION: ClassVar[str] = "fault_tolerance"
@@ -434,6 +436,13 @@ class FaultToleranceSettings(Section):
     max_num_env_runner_restarts: int = setting(1000, integer(0), "RLlib default")
     delay_between_env_runner_restarts_s: float = setting(
         5.0, number(0), "our choice (RLlib: 60 s): a runner restarts in seconds")
+    max_trial_failures: int = setting(
+        3, integer(-1), "our choice (Tune: 0, a lost node ends its trials): a trial restarts "
+        "from its last checkpoint up to 3 times; -1: no limit")
+
+    def env_runners(self) -> dict[str, Any]:
+        """``PPOConfig.fault_tolerance`` arguments (every key but Tune's ``max_trial_failures``)."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if k != "max_trial_failures"}
 
 
 #: Marks a PPO key whose default is RLlib's own (not passed to ``PPOConfig.training``).

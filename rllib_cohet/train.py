@@ -203,6 +203,8 @@ def run_experiment(
                 storage_path=storage,
                 stop=exp.stop or None,
                 checkpoint_config=tune.CheckpointConfig(**exp.checkpoint),
+                failure_config=tune.FailureConfig(
+                    max_failures=exp.settings.fault_tolerance.max_trial_failures),
                 callbacks=[IterationLine(exp.stop)],
                 verbose=verbose,
             ),

@@ -119,6 +119,8 @@ def main(argv: list[str] | None = None) -> int:
                     storage_path=storage,
                     stop=exp.stop,
                     checkpoint_config=tune.CheckpointConfig(**exp.checkpoint),
+                    failure_config=tune.FailureConfig(
+                        max_failures=exp.settings.fault_tolerance.max_trial_failures),
                     callbacks=[IterationLine(exp.stop),
                                TrialsDone(len(betas) * args.seeds)],
                     verbose=0,
