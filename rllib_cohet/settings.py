@@ -7,7 +7,7 @@ YAML section           class                        what it holds
 ``policy:``            :class:`PolicySettings`      the policy network and its comm radius
 ``intrinsic:``         :class:`IntrinsicSettings`   CoHet's intrinsic reward (cohet_* only)
 ``runner:``            :class:`RunnerSettings`      sampling and resources
-``fault_tolerance:``   :class:`FaultToleranceSettings`  restarting crashed EnvRunners
+``fault_tolerance:``   :class:`FaultToleranceSettings`  restarting crashed EnvRunners, lost trials
 ``config:``            :class:`PPOSettings`         PPO's own keys, RLlib's names
 =====================  ===========================  ===========================================
 
