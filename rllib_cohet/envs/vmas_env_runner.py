@@ -26,7 +26,6 @@ agents) and ``agent_mean_episode_return_mean`` (mean over agents).
 from __future__ import annotations
 
 import dataclasses
-
 import math
 import time
 import uuid
@@ -131,16 +130,19 @@ class VmasEnvRunner(MultiAgentEnvRunner):
 
     def _reset_all(self) -> None:
         seed = self.env.batch.config.seed if self._needs_initial_reset else None
-        self._obs = self.env.batch.reset(seed=seed)
+        self._obs = self.env.batch.reset(seed=seed)  # on the VMAS device
         n = self.num_envs
         self._episode_ids = [uuid.uuid4().hex for _ in range(n)]
         self._env_t = np.zeros(n, dtype=np.int64)
-        self._ep_return = torch.zeros(n, len(self._agent_ids), dtype=torch.float64)
+        # On the VMAS device, made from a tensor there (no factory call needs its name).
+        self._ep_return = self._obs.new_zeros((n, len(self._agent_ids)), dtype=torch.float64)
         self._ep_len = np.zeros(n, dtype=np.int64)
         self._ep_start = np.full(n, time.perf_counter())
         self._needs_initial_reset = False
         self._episode_callbacks.forget_running()
-        self._episode_callbacks.started(range(n), self._episode_ids, self._obs.cpu().numpy())
+        if self._episode_callbacks.active:
+            self._episode_callbacks.started(range(n), self._episode_ids,
+                                            self._obs.cpu().numpy())
 
     # ------------------------------------------------------------------ acting
 
@@ -149,13 +151,14 @@ class VmasEnvRunner(MultiAgentEnvRunner):
 
         The runner's acting step: one joint module forward, the action distribution sampled
         (``explore``) or its mean, mapped to the env's action bounds. ``rllib render``
-        reuses it.
+        reuses it. ``obs`` may live on any device (VMAS's); the outputs stay on the module's
+        device (no host copy here: the rollout goes to the host once per ``sample()``).
         """
         if random_actions:
             u = torch.rand(*obs.shape[:2], self._act_low.shape[0])
             a = self._act_low + u * (self._act_high - self._act_low)
             return a, a, {}
-        obs = obs.to(self._device)
+        obs = obs.to(self._device)  # a no-op where VMAS and the module share a device
         batch = {aid: {Columns.OBS: obs[:, k]} for k, aid in enumerate(self._agent_ids)}
         with self.metrics.log_time(RLMODULE_INFERENCE_TIMER):
             if explore:
@@ -180,10 +183,12 @@ class VmasEnvRunner(MultiAgentEnvRunner):
                 dist = dist.to_deterministic()
             a = dist.sample()
             extra.setdefault(Columns.ACTION_LOGP, dist.logp(a))
-        a = a.detach().cpu()
-        return a, self._to_env(a), {k: v.detach().cpu() for k, v in extra.items()}
+        a = a.detach()
+        return a, self._to_env(a), {k: v.detach() for k, v in extra.items()}
 
     def _to_env(self, a: torch.Tensor) -> torch.Tensor:
+        if self._act_low.device != a.device:  # once: the bounds to the module's device
+            self._act_low, self._act_high = self._act_low.to(a.device), self._act_high.to(a.device)
         return actions_for_env(
             a, self._act_low, self._act_high,
             normalize=self.config.normalize_actions, clip=self.config.clip_actions,
@@ -210,46 +215,50 @@ class VmasEnvRunner(MultiAgentEnvRunner):
         runners = self.config.num_env_runners or 1
         t_global = (self.num_env_steps_sampled_lifetime // runners) * runners
 
+        # Every per-step tensor stays on the device it was made on (VMAS's, the module's)
+        # and goes to the host once, stacked, after the loop. Host syncs per step: the done
+        # mask (and the observation's copy to the module where the two devices differ).
         obs, actions, rewards, terms, truncs = [self._obs], [], [], [], []
         extras: dict[str, list[torch.Tensor]] = defaultdict(list)
-        final_obs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        finals: dict[int, tuple[np.ndarray, torch.Tensor]] = {}  # t -> (sub-envs, obs there)
         next_ids: dict[int, deque[str]] = defaultdict(deque)  # episodes begun in the rollout
         callbacks = self._episode_callbacks
         n_done, t = 0, 0
         while (t < num_steps) if num_episodes is None else (n_done < num_episodes):
             a, a_env, extra = self.act(obs[-1], explore, random_actions, t_global + t * N)
             next_obs, r, term, trunc = self.env.batch.step(a_env)
-            r, term, trunc = r.cpu(), term.cpu(), trunc.cpu()
             self._ep_return += r
             self._ep_len += 1
             done = term | trunc
+            done_host = done.cpu()  # the step's one host sync: which sub-envs finished
             if callbacks.live_steps:  # on_episode_step overridden: a loop over sub-envs
-                callbacks.stepped(next_obs.cpu().numpy(), a.numpy(), r.numpy(), term.numpy(),
-                                  trunc.numpy(), {c: v.numpy() for c, v in extra.items()})
-            if bool(done.any()):
-                idx = done.nonzero().flatten()
-                terminal = next_obs[idx.to(next_obs.device)].cpu().numpy()
-                final_obs[t] = (idx.numpy(), terminal)  # sub-envs (sorted), [k, n, S]
+                callbacks.stepped(next_obs.cpu().numpy(), a.cpu().numpy(), r.cpu().numpy(),
+                                  term.cpu().numpy(), trunc.cpu().numpy(),
+                                  {c: v.cpu().numpy() for c, v in extra.items()})
+            if done_host.any():
+                idx = done_host.nonzero().flatten()  # host indices (allowed on any device)
+                finals[t] = (idx.numpy(), next_obs[idx])  # sub-envs (sorted), [k, n, S]
                 self._record_done(idx)
                 n_done += len(idx)
-                next_obs = self.env.batch.reset_done(done.to(next_obs.device))
+                next_obs = self.env.batch.reset_done(done)
                 envs = idx.tolist()
                 ids = [uuid.uuid4().hex for _ in envs]
                 for e, episode_id in zip(envs, ids, strict=True):
                     next_ids[e].append(episode_id)
-                callbacks.started(envs, ids, next_obs[idx.to(next_obs.device)].cpu().numpy())
+                if callbacks.active:
+                    callbacks.started(envs, ids, next_obs[idx].cpu().numpy())
             actions.append(a)
             rewards.append(r)
             terms.append(term)
             truncs.append(trunc)
             for col, v in extra.items():
                 extras[col].append(v)
-            obs.append(next_obs.cpu())
+            obs.append(next_obs)
             t += 1
         self._obs = obs[-1]
 
         def agent_major(xs: list[torch.Tensor]) -> np.ndarray:  # [T, N, n, ...] -> [N, n, T, ...]
-            return np.ascontiguousarray(torch.stack(xs).movedim(0, 2).numpy())
+            return np.ascontiguousarray(torch.stack(xs).movedim(0, 2).cpu().numpy())
 
         extra_np = {col: agent_major(v) for col, v in extras.items()}
         extra_np[WEIGHTS_SEQ_NO] = np.full((N, n, t), self._weights_seq_no)
@@ -258,9 +267,9 @@ class VmasEnvRunner(MultiAgentEnvRunner):
             actions=agent_major(actions),
             rewards=agent_major(rewards),
             extra=extra_np,
-            terminated=torch.stack(terms).numpy(),
-            truncated=torch.stack(truncs).numpy(),
-            final_obs=final_obs,
+            terminated=torch.stack(terms).cpu().numpy(),
+            truncated=torch.stack(truncs).cpu().numpy(),
+            final_obs={k: (e, o.cpu().numpy()) for k, (e, o) in finals.items()},
         )
         episodes = build_episodes(
             rollout,
@@ -279,11 +288,15 @@ class VmasEnvRunner(MultiAgentEnvRunner):
         return episodes
 
     def _record_done(self, idx: torch.Tensor) -> None:
-        """Stores return, length and duration of the episodes that just ended in ``idx``."""
+        """Stores return, length and duration of the episodes that just ended in ``idx``.
+
+        Args:
+            idx: The finished sub-envs, a host index tensor.
+        """
         now = time.perf_counter()
         i = idx.numpy()
         self._done_stats.append(
-            (self._ep_return[idx].numpy().copy(), self._ep_len[i].copy(), now - self._ep_start[i])
+            (self._ep_return[idx].cpu().numpy(), self._ep_len[i].copy(), now - self._ep_start[i])
         )
         self._ep_return[idx] = 0.0
         self._ep_len[i] = 0
