@@ -118,7 +118,15 @@ def _train(args: argparse.Namespace, prog: str) -> int:
     if args.ray_address and args.num_cpus is not None:
         raise ExperimentError("--num-cpus sizes a local Ray; a cluster (--ray-address) has its own")
     exp = load_experiment(args.file, args.overrides, args.stop, args.checkpoint_freq)
+    from rllib_cohet.placement import check_device, check_gpu_placement, check_placement
+
+    check_device(exp.settings.environment.device, local=not args.ray_address)
+    check_gpu_placement(exp.settings)
     config = build_config(exp)
+    needed = 1 + exp.settings.runner.num_env_runners
+    local_cpus = max(needed, args.num_cpus or os.cpu_count() or 1)
+    if not args.ray_address:  # a trial that can never be placed: an error, not a wait
+        check_placement(exp.settings, config, local_cpus=local_cpus)
 
     from rllib_cohet.train import experiment_dir, init_ray, run_experiment
 
@@ -130,9 +138,15 @@ def _train(args: argparse.Namespace, prog: str) -> int:
     if args.resume and changes:
         print(f"{prog}: note: --resume continues {exp_dir} with the settings it was "
               f"started with; {', '.join(changes)} given now are not applied", file=sys.stderr)
-    needed = 1 + exp.settings.runner.num_env_runners
-    started = init_ray(args.ray_address, max(needed, args.num_cpus or os.cpu_count() or 1))
+    started = init_ray(args.ray_address, local_cpus)
     try:
+        if args.ray_address:
+            import ray
+
+            warning = check_placement(exp.settings, config, local_cpus=None,
+                                      cluster=ray.cluster_resources())
+            if warning:
+                print(f"{prog}: {warning}", file=sys.stderr, flush=True)
         grid = run_experiment(
             exp,
             config,

@@ -129,6 +129,7 @@ def build_ppo_config(
             env_runner_cls=ENV_RUNNERS[runner.env_runner],
             num_env_runners=runner.num_env_runners,
             num_envs_per_env_runner=runner.num_envs_per_env_runner,
+            num_gpus_per_env_runner=runner.num_gpus_per_env_runner,
             rollout_fragment_length=fragment,
         )
         .multi_agent(policies=list(agents), policy_mapping_fn=_agent_is_module)

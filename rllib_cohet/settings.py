@@ -410,6 +410,9 @@ class RunnerSettings(Section):
         0, integer(0), "RLlib default: one local learner; >= 1: remote learners, data-parallel "
         "(gradients averaged, rllib_cohet.learners.gradient_all_reduce)")
     num_gpus_per_learner: float = setting(0, number(0), "RLlib default")
+    num_gpus_per_env_runner: float = setting(
+        0, number(0), "RLlib default (fractions share one GPU: docs/gpu.md); needed for "
+        "environment.device cuda on remote EnvRunners, which Ray otherwise gives no GPU")
     seed: int | None = setting(None, optional(integer(0)), "RLlib default (unseeded)")
     callbacks: Any = setting(
         None, Spec("a dotted path 'module.ClassName' of an RLlibCallback subclass in a module on "

@@ -39,6 +39,7 @@ from ray.rllib.core.columns import Columns
 from ray.rllib.env.multi_agent_env_runner import MultiAgentEnvRunner
 from ray.rllib.env.multi_agent_episode import MultiAgentEpisode
 from ray.rllib.utils.annotations import override
+from ray.rllib.utils.framework import get_device
 from ray.rllib.utils.metrics import (
     NUM_AGENT_STEPS_SAMPLED,
     NUM_AGENT_STEPS_SAMPLED_LIFETIME,
@@ -63,6 +64,22 @@ from rllib_cohet.threads import pin_torch_threads
 
 TEAM_EPISODE_RETURN_MEAN = "team_episode_return_mean"
 AGENT_MEAN_EPISODE_RETURN_MEAN = "agent_mean_episode_return_mean"
+
+
+def runner_device(config: AlgorithmConfig, worker_index: int | None) -> torch.device:
+    """The device of an EnvRunner's module.
+
+    A remote runner (``worker_index >= 1``) gets RLlib's choice: a GPU where
+    ``num_gpus_per_env_runner > 0``. The local runner lives in the trial's main process,
+    which holds a GPU only for the local learner (``num_learners 0`` and
+    ``num_gpus_per_learner > 0``); there the module acts on that GPU too (RLlib would keep
+    the local runner's module on the CPU).
+    """
+    if worker_index:
+        return get_device(config, config.num_gpus_per_env_runner)
+    if config.num_learners == 0 and config.num_gpus_per_learner > 0:
+        return get_device(config, config.num_gpus_per_learner)
+    return get_device(config, 0)
 
 
 class VmasEnvRunner(MultiAgentEnvRunner):
@@ -125,6 +142,7 @@ class VmasEnvRunner(MultiAgentEnvRunner):
         for module_spec in spec.rl_module_specs.values():
             module_spec.inference_only = True
         spec.inference_only = True
+        self._device = runner_device(self.config, self.worker_index)
         self.module = spec.build()
         self.module.foreach_module(lambda mid, m: m.to(self._device))
 

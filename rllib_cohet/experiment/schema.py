@@ -83,6 +83,7 @@ LEGACY_CONFIG_KEYS: dict[str, str] = {
     "num_rollout_workers": "runner.num_env_runners",
     "num_envs_per_worker": "runner.num_envs_per_env_runner",
     "num_gpus": "runner.num_gpus_per_learner",
+    "num_gpus_per_worker": "runner.num_gpus_per_env_runner",
     "model": "policy.model_config (the per-agent module's settings)",
     "lr_schedule": "config.lr: [[timestep, value], ...]",
     "entropy_coeff_schedule": "config.entropy_coeff: [[timestep, value], ...]",
