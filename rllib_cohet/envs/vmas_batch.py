@@ -78,6 +78,32 @@ def _check_alike(scenario: str, what: str, agents: list, spaces: list) -> None:
         )
 
 
+def _get(holder: Any, key: Any) -> Any:
+    if isinstance(holder, dict):
+        return holder.get(key)
+    if isinstance(holder, list):
+        return holder[key] if key < len(holder) else None
+    return vars(holder).get(key)
+
+
+def _resolve(root: Any, path: tuple[Any, ...]) -> Any:
+    """The object at ``path`` below ``root`` (None if the path no longer leads anywhere)."""
+    obj = root
+    for key in path:
+        obj = _get(obj, key) if isinstance(obj, dict | list) or hasattr(obj, "__dict__") \
+            else None
+        if obj is None:
+            return None
+    return obj
+
+
+def _set(holder: Any, key: Any, value: torch.Tensor) -> None:
+    if isinstance(holder, dict | list):
+        holder[key] = value
+    else:
+        object.__setattr__(holder, key, value)
+
+
 def agent_ids(n_agents: int) -> list[str]:
     """RLlib agent ids ``agent_0 .. agent_{n-1}`` (VMAS's own order)."""
     return [f"agent_{k}" for k in range(n_agents)]
@@ -156,20 +182,79 @@ class VmasBatch:
         return self.observe()
 
     def reset_done(self, done: torch.Tensor) -> torch.Tensor:
-        """Resets the sub-envs where ``done`` ([N] bool) holds; returns all observations.
+        """Resets the sub-envs where ``done`` ([N] bool, on VMAS's device) holds; returns all
+        observations.
 
-        VMAS resets either all sub-envs in one batched call or one index at a time, so
-        when all are done (the usual case: every episode is truncated at ``max_steps``) it
-        takes the batched call, else one ``reset_at`` per finished sub-env.
+        VMAS 1.5.2 resets either every sub-env in one vectorised call or one index at a time
+        (``reset_at``: one scenario call, and the host syncs of its spawning loops, per
+        sub-env). Here it is always the vectorised call, followed by ``torch.where`` that
+        gives the running sub-envs their state back on every per-sub-env tensor of the world
+        and the scenario (:meth:`_state_tensors`): one VMAS call for any number of finished
+        sub-envs, and no host sync of its own (``done`` never leaves the device).
         """
-        if bool(done.all()):
-            self.env.reset(return_observations=False)
-            self.t.zero_()
-        else:
-            for i in done.nonzero().flatten().tolist():
-                self.env.reset_at(i, return_observations=False)
-            self.t[done] = 0
+        root = self.env.scenario
+        saved = [(path, value, value.clone()) for path, value in self._state_tensors()]
+        steps = self.env.steps.clone()
+        self.env.reset(return_observations=False)
+        keep = ~done.to(torch.bool)
+        for path, value, old in saved:
+            holder = _resolve(root, path[:-1])  # found again: the reset may rebuild holders
+            new = None if holder is None else _get(holder, path[-1])
+            if not (isinstance(new, torch.Tensor) and new.shape == old.shape
+                    and new.dtype == old.dtype):
+                continue
+            mixed = torch.where(keep.view(-1, *(1,) * (old.dim() - 1)), old, new)
+            if new is value and all(st > 0 for st in value.stride()):
+                value.copy_(mixed)  # reset in place (possibly shared): keep the object
+            else:  # a new tensor, or an expanded view that cannot be written in place
+                _set(holder, path[-1], mixed)
+        self.env.steps = torch.where(keep, steps, self.env.steps)
+        self.t = torch.where(keep, self.t, torch.zeros_like(self.t))
         return self.observe()
+
+    def reset_done_one_at_a_time(self, done: torch.Tensor) -> torch.Tensor:
+        """What :meth:`reset_done` replaces: one ``reset_at`` per finished sub-env (host
+        syncs: the indices). Kept as the reference its tests compare against."""
+        for i in done.nonzero().flatten().tolist():
+            self.env.reset_at(i, return_observations=False)
+        self.t[done] = 0
+        return self.observe()
+
+    def _state_tensors(self) -> list[tuple[tuple[Any, ...], torch.Tensor]]:
+        """Every tensor with a leading sub-env axis reachable from the scenario and its world
+        (entities, their states, actions, dynamics, sensors, the scenario's own buffers and
+        distributions), as ``(path from the scenario, tensor)``; a path's keys are attribute
+        names, dict keys or list indices. Found by walking ``__dict__`` of VMAS's, this
+        package's and the scenario's own objects (and ``torch.distributions``)."""
+        scenario = self.env.scenario
+        own = {type(scenario).__module__.partition(".")[0], "vmas", "rllib_cohet"}
+        n = self.num_envs
+        found: list[tuple[tuple[Any, ...], torch.Tensor]] = []
+        seen: set[int] = {id(self.env)}
+
+        def visit(obj: Any, path: tuple[Any, ...]) -> None:
+            if id(obj) in seen or len(path) > 8:
+                return
+            seen.add(id(obj))
+            if isinstance(obj, dict):
+                items = list(obj.items())
+            elif isinstance(obj, list):
+                items = list(enumerate(obj))
+            elif (type(obj).__module__.partition(".")[0] in own
+                  or isinstance(obj, torch.distributions.Distribution)) \
+                    and hasattr(obj, "__dict__"):
+                items = list(vars(obj).items())
+            else:
+                return
+            for key, value in items:
+                if isinstance(value, torch.Tensor):
+                    if value.dim() >= 1 and value.shape[0] == n and not value.requires_grad:
+                        found.append(((*path, key), value))
+                elif isinstance(value, dict | list) or hasattr(value, "__dict__"):
+                    visit(value, (*path, key))
+
+        visit(scenario, ())
+        return found
 
     def step(
         self, actions: torch.Tensor
