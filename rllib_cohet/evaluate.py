@@ -122,8 +122,43 @@ def restore_for_rollouts(path: Path, num_envs: int | None = None) -> Algorithm:
         runners["num_envs_per_env_runner"] = num_envs
     if isinstance(config, AlgorithmConfig):
         config = config.copy(copy_frozen=False).env_runners(**runners)
+        cpu = on_this_machine(config.to_dict())
+        if cpu:
+            config.environment(env_config=cpu["env_config"]).learners(
+                num_gpus_per_learner=0).env_runners(num_gpus_per_env_runner=0)
     elif isinstance(config, dict):
-        config = {**config, **runners}
+        config = {**config, **runners, **on_this_machine(config)}
     else:
         return Algorithm.from_checkpoint(str(path))
     return Algorithm.from_checkpoint(str(path), config=config)
+
+
+def on_this_machine(config: dict) -> dict:
+    """The stored settings a CUDA-trained run needs changed on a machine without CUDA.
+
+    ``environment.device`` (``env_config["device"]``) becomes ``cpu`` and the GPU shares
+    (``num_gpus_per_learner``, ``num_gpus_per_env_runner``) 0, said on one stderr line;
+    ``{}`` where nothing needs changing (this machine has CUDA, or the run used none).
+    """
+    import sys
+
+    import torch
+
+    if torch.cuda.is_available():
+        return {}
+    env_config = dict(config.get("env_config") or {})
+    trained = {"environment.device": env_config.get("device", "cpu"),
+               "runner.num_gpus_per_learner": config.get("num_gpus_per_learner", 0),
+               "runner.num_gpus_per_env_runner": config.get("num_gpus_per_env_runner", 0)}
+    changed = {k: v for k, v in trained.items()
+               if (k == "environment.device" and str(v) != "cpu")
+               or (k != "environment.device" and v)}
+    if not changed:
+        return {}
+    now = ", ".join(f"{k}={'cpu' if k == 'environment.device' else 0}" for k in changed)
+    was = ", ".join(f"{k}={v}" for k, v in changed.items())
+    print(f"rllib: note: this machine has no CUDA device; restoring with {now} (trained "
+          f"with {was})", file=sys.stderr, flush=True)
+    if "environment.device" in changed:
+        env_config["device"] = "cpu"
+    return {"env_config": env_config, "num_gpus_per_learner": 0, "num_gpus_per_env_runner": 0}
