@@ -62,7 +62,7 @@ def fragment_ids(episodes: list, agent_id: str, loss_mask: torch.Tensor) -> torc
             (``loss_mask`` False) are not exactly the last row of each chunk.
     """
     lengths = torch.tensor([len(e.agent_episodes[agent_id]) if agent_id in e.agent_episodes
-                            else 0 for e in episodes], dtype=torch.long)
+                            else 0 for e in episodes], dtype=torch.long, device=loss_mask.device)
     real = loss_mask.bool()
     if int(lengths.sum()) != real.shape[0]:
         raise RuntimeError(
@@ -70,9 +70,9 @@ def fragment_ids(episodes: list, agent_id: str, loss_mask: torch.Tensor) -> torc
             f"train batch {real.shape[0]} rows; cannot assign rows to episode fragments"
         )
     lengths = lengths[lengths > 0]
-    ids = torch.repeat_interleave(torch.arange(len(lengths)), lengths).to(real.device)
+    ids = torch.repeat_interleave(torch.arange(len(lengths), device=real.device), lengths)
     last = torch.zeros_like(real)
-    last[(lengths.cumsum(0) - 1).to(real.device)] = True
+    last[lengths.cumsum(0) - 1] = True
     if not torch.equal(~real, last):
         raise RuntimeError(
             f"{agent_id}: bootstrap rows (LOSS_MASK 0) are not the last row of each episode "
