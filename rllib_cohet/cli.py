@@ -5,6 +5,7 @@ Ray 2.61 ships no ``rllib`` command; this one takes the former RLlib CLI's exper
 
     rllib train --file configs/sampling_team.yaml [--stop JSON] [--set config.lr=1e-4 ...]
     rllib evaluate results/sampling_team [--episodes 10]
+    rllib evaluate results/sampling_team results/sampling_hetgppo --out results.json
     rllib render results/sampling_team --out sampling.gif
     rllib export results/sampling_team --agent agent_0 --out agent_0.pt
     rllib plot results/sampling_team results/sampling_hetgppo --out plots
@@ -59,10 +60,17 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     train.add_argument("-v", "--verbose", action="count", default=0,
                        help="Tune's own progress output (-v status tables, -vv results)")
 
-    ev = sub.add_parser("evaluate", help="deterministic episodes of a checkpoint")
-    ev.add_argument("checkpoint", help="a checkpoint_* folder, or a trial / experiment "
-                    "folder (its newest checkpoint)")
-    ev.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
+    ev = sub.add_parser("evaluate", help="deterministic episodes of a checkpoint, or (--out) "
+                        "runs' evaluations and absolute metric as marl-eval JSON")
+    ev.add_argument("runs", nargs="+", metavar="RUN", help="a checkpoint_* folder, or a trial "
+                    "/ experiment folder (its newest checkpoint); with --out: trial or "
+                    "experiment folders trained with evaluation.interval >= 1")
+    ev.add_argument("--episodes", type=int, default=10, help="episodes (default 10; without "
+                    "--out)")
+    ev.add_argument("--out", help="write marl-eval's JSON layout here (e.g. results.json; "
+                    "the final checkpoints' absolute metrics: results_final.json)")
+    ev.add_argument("--name", action="append", default=[], help="the algorithm name of the "
+                    "runs below each RUN, one per RUN (default: their variant)")
 
     rend = sub.add_parser("render", help="one deterministic episode of a checkpoint as a GIF "
                           "or MP4")
@@ -145,6 +153,8 @@ def _train(args: argparse.Namespace, prog: str) -> int:
             resume=args.resume,
             verbose=args.verbose,
         )
+        if exp.settings.evaluation.write_json:
+            _write_trial_results(grid)
     finally:
         if started:
             import ray
@@ -162,21 +172,67 @@ def _train(args: argparse.Namespace, prog: str) -> int:
     return 0
 
 
+def _write_trial_results(grid) -> None:
+    """``evaluation.write_json``: each finished trial's marl-eval file in its folder."""
+    from pathlib import Path
+
+    from rllib_cohet.evaluate import TRIAL_RESULTS_FILE, read_trial_evaluations, write_results
+
+    for result in grid:
+        if not result.error:
+            trial = Path(result.path)
+            out = trial / TRIAL_RESULTS_FILE
+            write_results([read_trial_evaluations(trial)], out)
+            print(f"wrote {out}", flush=True)
+
+
 def _evaluate(args: argparse.Namespace, prog: str) -> int:
+    if args.out is not None:
+        return _evaluate_to_marl_eval(args)
     if args.episodes < 1:
         raise ExperimentError(f"--episodes must be >= 1, got {args.episodes}")
+    if len(args.runs) > 1 or args.name:
+        raise ExperimentError("several RUNs or --name need --out results.json (one checkpoint "
+                              "is evaluated without it)")
     from rllib_cohet.evaluate import evaluate, find_checkpoint
     from rllib_cohet.train import init_ray
 
-    find_checkpoint(args.checkpoint)  # a bad path is an error before Ray starts
+    find_checkpoint(args.runs[0])  # a bad path is an error before Ray starts
     started = init_ray(None)
     try:
-        print(evaluate(args.checkpoint, args.episodes).report(), flush=True)
+        print(evaluate(args.runs[0], args.episodes).report(), flush=True)
     finally:
         if started:
             import ray
 
             ray.shutdown()
+    return 0
+
+
+def _evaluate_to_marl_eval(args: argparse.Namespace) -> int:
+    from rllib_cohet.evaluate import (
+        check_results_out,
+        collect_trials,
+        final_path,
+        summary,
+        write_results,
+    )
+    from rllib_cohet.train import init_ray
+
+    out = check_results_out(args.out)  # bad input: an error before Ray starts
+    trials = collect_trials(args.runs, args.name)
+    started = init_ray(None)
+    try:
+        results = write_results(trials, out)
+    finally:
+        if started:
+            import ray
+
+            ray.shutdown()
+    for result in results:
+        print(summary(result), flush=True)
+    print(f"wrote {out} (absolute_metrics: best checkpoint by evaluation return) and "
+          f"{final_path(out)} (final checkpoint)", flush=True)
     return 0
 
 

@@ -116,7 +116,8 @@ def build_ppo_config(
     learner_config = {
         **(run.intrinsic.learner_config() if run.intrinsic else {}),
         # What the run is, readable from Tune's params.json (rllib_cohet.runs labels plots).
-        "rllib_cohet": {"variant": run.variant, "policy": run.policy.name},
+        "rllib_cohet": {"variant": run.variant, "policy": run.policy.name,
+                        "evaluation": dataclasses.asdict(run.evaluation)},
     }
     total_batch = ppo.train_batch_size_per_learner * max(1, runner.num_learners)
     steps_per_runner = total_batch / max(1, runner.num_env_runners)
@@ -143,10 +144,39 @@ def build_ppo_config(
         .fault_tolerance(**dataclasses.asdict(run.fault_tolerance))
         .debugging(seed=runner.seed)
     )
+    if run.evaluation.enabled:
+        config.evaluation(**evaluation_config(run))
     if runner.callbacks is not None:
         config.callbacks(import_callbacks(runner.callbacks)
                          if isinstance(runner.callbacks, str) else runner.callbacks)
     return config
+
+
+def evaluation_config(run: RunSettings) -> dict[str, Any]:
+    """``PPOConfig.evaluation`` arguments of ``run.evaluation`` (evaluation on).
+
+    One local evaluation EnvRunner (``evaluation_num_env_runners=0``: in the algorithm's
+    process, no extra actor) of the training runner's class with one sub-env per episode, so
+    an evaluation is one batched rollout of ``episodes`` episodes; ``explore=False`` for
+    deterministic actions; its env seeded with :meth:`EvaluationSettings.env_seed`; episode
+    metrics smoothed over exactly one evaluation's episodes.
+    """
+    ev = run.evaluation
+    env_config = {**run.environment.env_config(),
+                  "seed": ev.env_seed(run.environment.seed if run.environment.seed is not None
+                                      else run.runner.seed)}
+    return {
+        "evaluation_interval": ev.interval,
+        "evaluation_duration": ev.episodes,
+        "evaluation_duration_unit": "episodes",
+        "evaluation_num_env_runners": 0,
+        "evaluation_config": {
+            "explore": not ev.deterministic,
+            "env_config": env_config,
+            "num_envs_per_env_runner": ev.episodes,
+            "metrics_num_episodes_for_smoothing": ev.episodes,
+        },
+    }
 
 
 def _parts(run: RunSettings) -> PolicyParts:

@@ -11,13 +11,16 @@ Checkpoints are pickles: restore only checkpoints from trusted sources.
 
 from __future__ import annotations
 
+import json
 import pickle
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rllib_cohet.evaluation.marl_eval_layout import EvalRun, EvalStep, seed_key, write_marl_eval
 from rllib_cohet.experiment import ExperimentError
 
 if TYPE_CHECKING:
@@ -100,16 +103,19 @@ def evaluate(checkpoint: str | Path, episodes: int = 10) -> Evaluation:
         algo.stop()
 
 
-def restore_for_rollouts(path: Path, num_envs: int | None = None) -> Algorithm:
+def restore_for_rollouts(path: Path, num_envs: int | None = None,
+                         env_config: dict | None = None) -> Algorithm:
     """``Algorithm.from_checkpoint`` with the stored config changed to ``num_env_runners=0``.
 
     A run trained with remote EnvRunners has a local EnvRunner without an env; evaluating
-    needs none of the remote ones, only a local runner that samples. The stored config is
-    read from the checkpoint's constructor arguments (the file ``from_checkpoint`` reads).
+    needs none of the remote ones, only a local runner that samples (and no evaluation
+    runner: ``evaluation_interval`` is turned off). The stored config is read from the
+    checkpoint's constructor arguments (the file ``from_checkpoint`` reads).
 
     Args:
         path: The checkpoint folder.
         num_envs: Sub-envs of the local runner (default: as trained).
+        env_config: Replaces the stored ``env_config`` (e.g. the evaluation seed).
     """
     from ray.rllib.algorithms.algorithm import Algorithm
     from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
@@ -118,12 +124,245 @@ def restore_for_rollouts(path: Path, num_envs: int | None = None) -> Algorithm:
         args, kwargs = pickle.load(f)["ctor_args_and_kwargs"]
     config = kwargs.get("config", args[0] if args else None)
     runners = {"num_env_runners": 0}
-    if num_envs is not None:
-        runners["num_envs_per_env_runner"] = num_envs
+    if num_envs is not None:  # no train batch is sampled: no fragment length to match
+        runners.update(num_envs_per_env_runner=num_envs, rollout_fragment_length="auto")
     if isinstance(config, AlgorithmConfig):
         config = config.copy(copy_frozen=False).env_runners(**runners)
+        config.evaluation_interval = None
+        if env_config is not None:
+            config.environment(env_config=env_config)
     elif isinstance(config, dict):
-        config = {**config, **runners}
+        config = {**config, **runners, "evaluation_interval": None,
+                  **({"env_config": env_config} if env_config is not None else {})}
     else:
         return Algorithm.from_checkpoint(str(path))
     return Algorithm.from_checkpoint(str(path), config=config)
+
+
+# ---------------------------------------------------------------- marl-eval results
+
+#: marl-eval's env name of every run here.
+MARL_EVAL_ENV = "vmas"
+#: The metric written: the episode's team return (extrinsic rewards summed over agents,
+#: RLlib's ``episode_return``), one value per evaluation episode.
+RETURN_METRIC = "return"
+#: The file ``rllib train`` writes in each trial folder with ``evaluation.write_json: true``.
+TRIAL_RESULTS_FILE = "marl_eval.json"
+
+
+@dataclass(frozen=True)
+class TrialEvaluations:
+    """What training logged about one trial's evaluations, read from its folder.
+
+    Attributes:
+        path: The trial folder.
+        task: The scenario.
+        algorithm: The variant (or the ``--name`` given).
+        seed: The training seed (``config.seed``), else the trial folder's name.
+        settings: The trial's ``evaluation:`` settings (``EvaluationSettings``).
+        env_config: The evaluation env's ``env_config`` (its seed: the evaluation seed).
+        steps: ``(training_iteration, env steps sampled, per-episode team returns)`` of each
+            evaluation, in order.
+        checkpoints: Checkpoint folder -> the training iteration it was saved at.
+    """
+
+    path: Path
+    task: str
+    algorithm: str
+    seed: int | str
+    settings: object
+    env_config: dict
+    steps: tuple[tuple[int, int, tuple[float, ...]], ...]
+    checkpoints: dict[Path, int]
+
+    def best_checkpoint(self) -> Path:
+        """The checkpoint with the highest mean evaluation return at its iteration (the
+        later of equals); the final checkpoint when none was saved at an evaluation."""
+        mean = {it: float(np.mean(r)) for it, _, r in self.steps}
+        scored = [(mean[it], it, p) for p, it in self.checkpoints.items() if it in mean]
+        return max(scored)[2] if scored else self.final_checkpoint()
+
+    def final_checkpoint(self) -> Path:
+        """The checkpoint of the last iteration saved."""
+        return max(self.checkpoints.items(), key=lambda kv: (kv[1], kv[0].name))[0]
+
+
+def read_trial_evaluations(trial: Path, name: str | None = None) -> TrialEvaluations:
+    """One trial's evaluations from ``result.json`` and ``params.json`` (no Ray).
+
+    Raises:
+        ExperimentError: The trial has no evaluation results or no checkpoint.
+    """
+    from rllib_cohet.envs.vmas_env_runner import EPISODE_RETURNS
+    from rllib_cohet.settings import EvaluationSettings
+
+    params = json.loads((trial / "params.json").read_text())
+    info = (params.get("learner_config_dict") or {}).get("rllib_cohet") or {}
+    rows: dict[int, dict] = {}  # a resumed trial's redone iteration: its later row
+    for line in (trial / "result.json").read_text().splitlines():
+        if line.strip():
+            row = json.loads(line)
+            rows[int(row.get("training_iteration", 0))] = row
+    steps = tuple(
+        (it, int(row.get("num_env_steps_sampled_lifetime", 0)),
+         tuple(float(v) for v in row["evaluation"]["env_runners"][EPISODE_RETURNS]))
+        for it, row in sorted(rows.items())
+        if EPISODE_RETURNS in ((row.get("evaluation") or {}).get("env_runners") or {}))
+    if "evaluation" not in info or not steps:
+        raise ExperimentError(
+            f"evaluate: {trial / 'result.json'} has no evaluation results "
+            f"(evaluation/env_runners/{EPISODE_RETURNS}); train with evaluation.interval >= 1")
+    checkpoints = {}
+    for p in trial.glob("checkpoint_*"):
+        state = p / "rllib_checkpoint.json"
+        iteration = _checkpoint_iteration(p)
+        if state.is_file() and iteration is not None:
+            checkpoints[p] = iteration
+    if not checkpoints:
+        raise ExperimentError(f"evaluate: no checkpoint in {trial} for the absolute metric; "
+                              "train with checkpoint_config.checkpoint_at_end: true")
+    seed = params.get("seed")
+    return TrialEvaluations(
+        path=trial, task=(params.get("env_config") or {}).get("scenario", "?"),
+        algorithm=name or info.get("variant", "?"),
+        seed=seed if isinstance(seed, int) else trial.name,
+        settings=EvaluationSettings(**info["evaluation"]),
+        env_config=dict((params.get("evaluation_config") or {}).get("env_config")
+                        or params.get("env_config") or {}),
+        steps=steps, checkpoints=checkpoints)
+
+
+def _checkpoint_iteration(checkpoint: Path) -> int | None:
+    """The training iteration ``checkpoint`` was saved at (its ``algorithm_state.pkl``'s
+    ``training_iteration``; a pickle: trusted checkpoints only)."""
+    state = checkpoint / "algorithm_state.pkl"
+    if not state.is_file():
+        return None
+    with open(state, "rb") as f:
+        iteration = pickle.load(f).get("training_iteration")
+    return int(iteration) if iteration is not None else None
+
+
+def absolute_returns(checkpoint: Path, episodes: int, env_config: dict,
+                     deterministic: bool = True) -> list[float]:
+    """Per-episode team returns of ``episodes`` episodes of ``checkpoint`` (Ray initialised).
+
+    One batched rollout: a local EnvRunner with one sub-env per episode on the evaluation
+    env (``env_config``: its seed), actions deterministic unless ``deterministic`` is false.
+    """
+    from rllib_cohet.envs.vmas_env_runner import EPISODE_RETURNS
+
+    algo = restore_for_rollouts(checkpoint, num_envs=episodes, env_config=env_config)
+    try:
+        runner = algo.env_runner
+        runner.sample(num_episodes=episodes, explore=not deterministic)
+        return [float(v) for v in runner.metrics.peek(EPISODE_RETURNS)]
+    finally:
+        algo.stop()
+
+
+@dataclass(frozen=True)
+class RunResults:
+    """A trial's marl-eval entries and which checkpoints gave the absolute metrics.
+
+    Attributes:
+        best: The run with ``absolute_metrics`` from the best checkpoint (by evaluation
+            return): the absolute metric of Gorsane et al. (2022).
+        final: The same run with ``absolute_metrics`` from the final checkpoint.
+        best_checkpoint, final_checkpoint: The checkpoints evaluated.
+    """
+
+    best: EvalRun
+    final: EvalRun
+    best_checkpoint: Path
+    final_checkpoint: Path
+
+
+def trial_results(trial: TrialEvaluations) -> RunResults:
+    """The absolute metrics of ``trial`` (best and final checkpoint; once if the same) with
+    ``settings.absolute`` episodes, and its evaluations, as marl-eval runs."""
+    ev = trial.settings
+    best, final = trial.best_checkpoint(), trial.final_checkpoint()
+    absolute = {p: absolute_returns(p, ev.absolute, trial.env_config, ev.deterministic)
+                for p in dict.fromkeys((best, final))}
+    steps = [EvalStep(count, {RETURN_METRIC: list(r)}) for _, count, r in trial.steps]
+
+    def run(checkpoint: Path) -> EvalRun:
+        return EvalRun(MARL_EVAL_ENV, trial.task, trial.algorithm, trial.seed, steps,
+                       {RETURN_METRIC: absolute[checkpoint]})
+
+    return RunResults(run(best), run(final), best, final)
+
+
+def final_path(out: Path) -> Path:
+    """The companion file of ``out`` with the final checkpoint's absolute metrics."""
+    return out.with_name(f"{out.stem}_final{out.suffix}")
+
+
+def check_results_out(out: str | Path) -> Path:
+    """``--out`` checked before anything runs: a ``.json`` file in an existing folder."""
+    out = Path(out)
+    if out.suffix != ".json":
+        raise ExperimentError(f"--out {out}: the results file must end in .json "
+                              "(marl-eval's JSON layout)")
+    if not out.parent.resolve().is_dir():
+        raise ExperimentError(f"--out {out}: folder {out.parent} does not exist")
+    if out.is_dir():
+        raise ExperimentError(f"--out {out} is a folder; give a .json file")
+    return out
+
+
+def collect_trials(paths: Sequence[str | Path],
+                   names: Sequence[str] = ()) -> list[TrialEvaluations]:
+    """Every trial at or below ``paths`` with its evaluations (no Ray); ``names[k]`` (when
+    given, one per path) replaces the variant as the algorithm of the trials below
+    ``paths[k]``.
+
+    Raises:
+        ExperimentError: A path with no trial, a trial without evaluations or checkpoints,
+            a ``--name`` count that is not one per path, or two trials with the same
+            (task, algorithm, seed).
+    """
+    from rllib_cohet.runs import find_runs
+
+    if names and len(names) != len(paths):
+        raise ExperimentError(f"--name given {len(names)} time(s) for {len(paths)} run "
+                              "path(s); give one --name per path, or none")
+    trials = []
+    for k, path in enumerate(paths):
+        try:
+            runs = find_runs([path])
+        except FileNotFoundError as e:
+            raise ExperimentError(f"evaluate: {e}") from None
+        trials += [read_trial_evaluations(r.path, names[k] if names else None) for r in runs]
+    seen: dict[tuple, Path] = {}
+    for t in trials:
+        key = (t.task, t.algorithm, seed_key(t.seed))
+        if key in seen:
+            raise ExperimentError(
+                f"evaluate: {seen[key]} and {t.path} are both {'/'.join(key)}; give them "
+                "their own --name (one per path)")
+        seen[key] = t.path
+    return trials
+
+
+def write_results(trials: Sequence[TrialEvaluations], out: str | Path) -> list[RunResults]:
+    """Computes every trial's absolute metrics (Ray initialised) and writes ``out`` (the best
+    checkpoints' absolute metrics) and ``<out>_final.json`` (the final checkpoints')."""
+    out = Path(out)
+    results = [trial_results(t) for t in trials]
+    write_marl_eval([r.best for r in results], out)
+    write_marl_eval([r.final for r in results], final_path(out))
+    return results
+
+
+def summary(result: RunResults) -> str:
+    """One line per run: evaluations logged and both absolute metrics (mean +- std)."""
+    def stats(run: EvalRun) -> str:
+        r = np.asarray(run.absolute[RETURN_METRIC])
+        return f"{r.mean():.4f} +- {r.std():.4f} ({len(r)} episodes)"
+
+    b = result.best
+    return (f"{b.env}/{b.task}/{b.algorithm}/{b.seed_key}: {len(b.steps)} evaluation(s); "
+            f"absolute metric (best, {result.best_checkpoint.name}) return {stats(b)}; "
+            f"final ({result.final_checkpoint.name}) {stats(result.final)}")

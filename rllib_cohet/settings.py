@@ -8,6 +8,7 @@ YAML section           class                        what it holds
 ``intrinsic:``         :class:`IntrinsicSettings`   CoHet's intrinsic reward (cohet_* only)
 ``runner:``            :class:`RunnerSettings`      sampling and resources
 ``fault_tolerance:``   :class:`FaultToleranceSettings`  restarting crashed EnvRunners
+``evaluation:``        :class:`EvaluationSettings`  held-out evaluation, the absolute metric
 ``config:``            :class:`PPOSettings`         PPO's own keys, RLlib's names
 =====================  ===========================  ===========================================
 
@@ -436,6 +437,78 @@ class FaultToleranceSettings(Section):
         5.0, number(0), "our choice (RLlib: 60 s): a runner restarts in seconds")
 
 
+#: Added to the training seed to give the evaluation env's seed when ``evaluation.seeds`` is
+#: null: RLlib's own rule for evaluation EnvRunners (``seed + 1e6``), so the evaluation
+#: episodes' initial states never repeat a training env's (those use seed + 0 .. seed + R).
+EVALUATION_SEED_OFFSET = 1_000_000
+#: The absolute metric's episodes per evaluation episode when ``absolute_episodes`` is null
+#: (Gorsane et al., NeurIPS 2022: the best policy re-evaluated with 10x the episodes).
+ABSOLUTE_EPISODES_FACTOR = 10
+
+
+@dataclass(frozen=True)
+class EvaluationSettings(Section):
+    """Held-out evaluation during training and the absolute metric at the end.
+
+    Every ``interval`` training iterations RLlib's evaluation EnvRunner (one, in the
+    algorithm's process: ``evaluation_num_env_runners=0``; our batched runner) runs
+    ``episodes`` episodes at once, one per VMAS sub-env, with deterministic actions (the
+    Gaussian's mean) on envs seeded apart from training's. Its results are RLlib's usual
+    ``evaluation/env_runners/...`` keys, plus ``episode_returns``: the per-episode team
+    returns (the values marl-eval wants). The absolute metric (``rllib evaluate --out``, or
+    ``write_json``) re-evaluates the best checkpoint with ``absolute_episodes`` episodes
+    (Gorsane et al., NeurIPS 2022, "Towards a Standardised Performance Evaluation Protocol
+    for Cooperative MARL"). ``interval: 0`` (the default) turns evaluation off and builds no
+    evaluation runner.
+    """
+
+    SECTION: ClassVar[str] = "evaluation"
+
+    interval: int = setting(
+        0, integer(0), "our choice: off (0); n >= 1: every n training iterations")
+    episodes: int = setting(
+        32, integer(1), "Gorsane et al. 2022: 32 episodes per evaluation (one per sub-env)")
+    seeds: int | None = setting(
+        None, optional(integer(0)),
+        f"RLlib's rule: null = the training seed (environment.seed, else runner.seed) + "
+        f"{EVALUATION_SEED_OFFSET:_}, "
+        "disjoint from training's envs; unseeded training: unseeded")
+    deterministic: bool = setting(
+        True, BOOL, "Gorsane et al. 2022: the policy's mean action (explore=False)")
+    absolute_episodes: int | None = setting(
+        None, optional(integer(1)),
+        f"Gorsane et al. 2022: null = {ABSOLUTE_EPISODES_FACTOR} x episodes")
+    write_json: bool = setting(
+        False, BOOL, "our choice: rllib train writes marl_eval.json in each trial folder "
+        "when true (interval >= 1 needed)")
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any] | None,
+                     **derived: Any) -> EvaluationSettings:
+        settings = super().from_mapping(data, **derived)
+        settings._require(settings.enabled or not settings.write_json, "interval",
+                          "an integer >= 1 when evaluation.write_json is true (0 is off)")
+        return settings
+
+    @property
+    def enabled(self) -> bool:
+        """Whether evaluation runs (``interval >= 1``)."""
+        return self.interval > 0
+
+    @property
+    def absolute(self) -> int:
+        """Episodes of the absolute metric (``absolute_episodes``, else 10 x ``episodes``)."""
+        if self.absolute_episodes is not None:
+            return self.absolute_episodes
+        return ABSOLUTE_EPISODES_FACTOR * self.episodes
+
+    def env_seed(self, training_seed: int | None) -> int | None:
+        """The evaluation env's seed: ``seeds``, else training seed + 1e6 (None: unseeded)."""
+        if self.seeds is not None:
+            return self.seeds
+        return None if training_seed is None else training_seed + EVALUATION_SEED_OFFSET
+
+
 #: Marks a PPO key whose default is RLlib's own (not passed to ``PPOConfig.training``).
 RLLIB_DEFAULT: Any = None
 
@@ -490,8 +563,8 @@ class RunSettings:
         scenario: The VMAS scenario.
         variant: A policy ("hetgppo", "ippo") or a CoHet variant ("cohet_team",
             "cohet_self") on top of ``policy.name``.
-        environment, policy, intrinsic, runner, fault_tolerance, ppo: The sections
-            (``intrinsic`` is ``None`` without an intrinsic reward).
+        environment, policy, intrinsic, runner, fault_tolerance, ppo, evaluation: The
+            sections (``intrinsic`` is ``None`` without an intrinsic reward).
     """
 
     scenario: str
@@ -502,12 +575,13 @@ class RunSettings:
     runner: RunnerSettings
     fault_tolerance: FaultToleranceSettings
     ppo: PPOSettings
+    evaluation: EvaluationSettings = field(default_factory=EvaluationSettings)
 
     #: Section classes by the keyword :meth:`create` takes them under.
     SECTIONS: ClassVar[dict[str, type[Section]]] = {
         "environment": EnvSettings, "policy": PolicySettings, "intrinsic": IntrinsicSettings,
         "runner": RunnerSettings, "fault_tolerance": FaultToleranceSettings,
-        "ppo": PPOSettings,
+        "ppo": PPOSettings, "evaluation": EvaluationSettings,
     }
 
     @classmethod
@@ -551,6 +625,7 @@ class RunSettings:
             runner=RunnerSettings.from_mapping(given["runner"]),
             fault_tolerance=FaultToleranceSettings.from_mapping(given["fault_tolerance"]),
             ppo=PPOSettings.from_mapping(given["ppo"]),
+            evaluation=EvaluationSettings.from_mapping(given["evaluation"]),
         )
 
     @classmethod

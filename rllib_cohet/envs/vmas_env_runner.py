@@ -20,7 +20,8 @@ used).
 Metrics: RLlib's standard env-runner metrics (``episode_return_mean`` is the team return,
 summed over agents, as in RLlib; ``agent_episode_returns_mean``, ``episode_len_mean``,
 ``num_env_steps_sampled(_lifetime)``, ...), plus ``team_episode_return_mean`` (sum over
-agents) and ``agent_mean_episode_return_mean`` (mean over agents).
+agents) and ``agent_mean_episode_return_mean`` (mean over agents); after a
+``sample(num_episodes=M)`` (evaluation) ``episode_returns``, the M episodes' team returns.
 """
 
 from __future__ import annotations
@@ -64,6 +65,8 @@ from rllib_cohet.threads import pin_torch_threads
 
 TEAM_EPISODE_RETURN_MEAN = "team_episode_return_mean"
 AGENT_MEAN_EPISODE_RETURN_MEAN = "agent_mean_episode_return_mean"
+#: Per-episode team returns of a ``sample(num_episodes=...)`` call (evaluation), a list.
+EPISODE_RETURNS = "episode_returns"
 
 
 class VmasEnvRunner(MultiAgentEnvRunner):
@@ -215,8 +218,11 @@ class VmasEnvRunner(MultiAgentEnvRunner):
         final_obs: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         next_ids: dict[int, deque[str]] = defaultdict(deque)  # episodes begun in the rollout
         callbacks = self._episode_callbacks
-        n_done, t = 0, 0
-        while (t < num_steps) if num_episodes is None else (n_done < num_episodes):
+        t, done_stats_before = 0, len(self._done_stats)
+        if num_episodes is not None:  # episodes ended per sub-env; those each one must end
+            ended = np.zeros(N, dtype=np.int64)
+            wanted = num_episodes // N + (np.arange(N) < num_episodes % N)
+        while (t < num_steps) if num_episodes is None else bool((ended < wanted).any()):
             a, a_env, extra = self.act(obs[-1], explore, random_actions, t_global + t * N)
             next_obs, r, term, trunc = self.env.batch.step(a_env)
             r, term, trunc = r.cpu(), term.cpu(), trunc.cpu()
@@ -231,7 +237,8 @@ class VmasEnvRunner(MultiAgentEnvRunner):
                 terminal = next_obs[idx.to(next_obs.device)].cpu().numpy()
                 final_obs[t] = (idx.numpy(), terminal)  # sub-envs (sorted), [k, n, S]
                 self._record_done(idx)
-                n_done += len(idx)
+                if num_episodes is not None:
+                    ended[idx.numpy()] += 1
                 next_obs = self.env.batch.reset_done(done.to(next_obs.device))
                 envs = idx.tolist()
                 ids = [uuid.uuid4().hex for _ in envs]
@@ -274,9 +281,33 @@ class VmasEnvRunner(MultiAgentEnvRunner):
         )
         callbacks.sampled(episodes)
         if num_episodes is not None:
+            self._keep_first_episodes(done_stats_before, final_obs, wanted)
             self._needs_initial_reset = True
         self._log_sampled(N * t, n, rollout)
         return episodes
+
+    def _keep_first_episodes(self, start: int, final_obs: dict, wanted: np.ndarray) -> None:
+        """Of the episodes ended since ``_done_stats[start]``: the first ``wanted[e]`` of
+        each sub-env ``e`` only, ordered by (round, sub-env); logs their team returns.
+
+        A ``sample(num_episodes=M)`` call (evaluation) runs until every sub-env has ended its
+        share of the M episodes (M // N, one more for the first M % N), so the M kept do not
+        favour episodes that end early; the metrics then describe exactly those M episodes
+        and ``episode_returns`` lists their team returns (RLlib's ``item_series``: the list
+        of one evaluation, emptied when reduced).
+        """
+        envs = np.concatenate([final_obs[t][0] for t in sorted(final_obs)])
+        stats = self._done_stats[start:]
+        returns, lengths, seconds = (np.concatenate([s[k] for s in stats]) for k in range(3))
+        # The k-th episode of its sub-env: its rank among that sub-env's ended episodes.
+        order = np.argsort(envs, kind="stable")
+        rank = np.empty_like(envs)
+        rank[order] = np.arange(len(envs)) - np.searchsorted(envs[order], envs[order])
+        keep = np.flatnonzero(rank < wanted[envs])
+        keep = keep[np.lexsort((envs[keep], rank[keep]))]
+        self._done_stats[start:] = [(returns[keep], lengths[keep], seconds[keep])]
+        for team in returns[keep].sum(axis=1).tolist():
+            self.metrics.log_value(EPISODE_RETURNS, team, reduce="item_series")
 
     def _record_done(self, idx: torch.Tensor) -> None:
         """Stores return, length and duration of the episodes that just ended in ``idx``."""
@@ -330,4 +361,5 @@ class VmasEnvRunner(MultiAgentEnvRunner):
         return self.metrics.reduce()
 
 
-__all__ = ["AGENT_MEAN_EPISODE_RETURN_MEAN", "TEAM_EPISODE_RETURN_MEAN", "VmasEnvRunner"]
+__all__ = ["AGENT_MEAN_EPISODE_RETURN_MEAN", "EPISODE_RETURNS", "TEAM_EPISODE_RETURN_MEAN",
+           "VmasEnvRunner"]
