@@ -1,10 +1,18 @@
-"""``rllib evaluate``: deterministic rollouts of a trained checkpoint; returns per agent and team.
+"""``rllib evaluate``: deterministic rollouts of a trained checkpoint; returns per agent and team;
+with ``--out``, runs' held-out evaluations and absolute metric as marl-eval JSON.
 
 The algorithm is restored with ``Algorithm.from_checkpoint`` (its stored config: scenario,
 heterogeneity, episode length, variant) and sampled with its own local EnvRunner, actions
 from ``forward_inference`` (``explore=False``: the policy's mean action). Returns are the
 extrinsic rewards summed over each episode (CoHet's intrinsic reward never reaches the
 EnvRunner), reported as mean +- std (population std) over the episodes.
+
+marl-eval results (:func:`write_results`): the evaluations logged during training
+(``evaluation/env_runners/episode_returns`` of each evaluated iteration in ``result.json``,
+see :class:`~rllib_cohet.settings.EvaluationSettings`) become ``step_<k>``; the absolute
+metric (Gorsane et al., NeurIPS 2022) is ``absolute_episodes`` deterministic episodes of the
+best checkpoint by mean evaluation return, in one batched rollout on the evaluation seed
+(``absolute_metrics``); the final checkpoint's go to a companion file ``<out>_final.json``.
 
 Checkpoints are pickles: restore only checkpoints from trusted sources.
 """

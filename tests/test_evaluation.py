@@ -198,3 +198,21 @@ def _run_bad(argv: list[str], capsys, monkeypatch) -> str:
     assert err and "Traceback" not in "\n".join(err)
     assert err[-1].startswith("rllib: error: ")
     return err[-1]
+
+
+def test_evaluation_off_builds_no_evaluation_runner():
+    from ray.rllib.algorithms.algorithm import Algorithm
+
+    from rllib_cohet.config import build_ppo_config
+
+    off = build_ppo_config("navigation", "hetgppo")
+    assert off.evaluation_interval is None  # RLlib's default: nothing evaluated
+    assert not Algorithm._should_create_evaluation_env_runners(off)
+    on = build_ppo_config("navigation", "hetgppo", interval=5, episodes=8, seed=2)
+    assert (on.evaluation_interval, on.evaluation_duration, on.evaluation_duration_unit) == (
+        5, 8, "episodes")
+    assert Algorithm._should_create_evaluation_env_runners(on)
+    ev = on.get_evaluation_config_object()
+    assert (ev.explore, ev.num_envs_per_env_runner, ev.env_config["seed"]) == (
+        False, 8, 2 + EVALUATION_SEED_OFFSET)
+    assert ev.env_runner_cls is on.env_runner_cls  # the batched runner evaluates too
