@@ -75,7 +75,7 @@ def main() -> None:
         algos = {"hetgppo": base, "cohet_team": _algo("cohet_team", n),
                  "cohet_self": _algo("cohet_self", n)}
         times: dict[str, list[float]] = {v: [] for v in algos}
-        for variant, algo in algos.items():  # warm-up: each learner's first update
+        for algo in algos.values():  # warm-up: each learner's first update
             _update_seconds(algo, episodes, weights)
         for _ in range(args.repeats):  # interleaved, so load changes hit every variant
             for variant, algo in algos.items():

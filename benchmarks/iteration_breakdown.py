@@ -164,7 +164,7 @@ def main() -> None:
         other = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                                  text=True)
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    before = "load %.2f %.2f %.2f" % os.getloadavg()
+    before = "load {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
     figures = measure(variant, iterations, setting)
     ray.shutdown()
     if args.json:

@@ -116,8 +116,8 @@ def main() -> None:
             fasts.append(rllib_path("batched", n, args.steps))
         bare, fast = statistics.median(bares), statistics.median(fasts)
         ratio = statistics.median(f / b for f, b in zip(fasts, bares, strict=True))
-        spread = f"{min(f / b for f, b in zip(fasts, bares)):.2f}-" \
-                 f"{max(f / b for f, b in zip(fasts, bares)):.2f}"
+        spread = f"{min(f / b for f, b in zip(fasts, bares, strict=True)):.2f}-" \
+                 f"{max(f / b for f, b in zip(fasts, bares, strict=True)):.2f}"
         print(f"{n:8d} {raw:10.0f} {bare:10.0f} {stock:9.0f} {fast:9.0f} "
               f"{ratio:9.2f} {fast / stock:10.1f}  (fast/bare per round {spread}) "
               "load %.2f" % os.getloadavg()[0], flush=True)

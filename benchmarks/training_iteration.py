@@ -42,7 +42,7 @@ SETUPS: dict[str, tuple[str, dict]] = {
 
 def load() -> str:
     """The machine's 1/5/15-minute load averages (other processes skew every timing)."""
-    return "load %.2f %.2f %.2f" % os.getloadavg()
+    return "load {:.2f} {:.2f} {:.2f}".format(*os.getloadavg())
 
 
 def _timed(obj: Any, method: str, seconds: list[float]) -> None:

@@ -11,7 +11,8 @@ two methods, traced from the agent module's public pieces (:meth:`embed`, :meth:
 
 ``message(obs [B, S]) -> z_i [B, Z]``
     The message to broadcast this step.
-``forward(obs [B, S], z_j [B, K, Z], e_ij [B, K, E], mask [B, K] bool) -> (action [B, A], z_i [B, Z])``
+``forward(obs [B, S], z_j [B, K, Z], e_ij [B, K, E], mask [B, K] bool)``
+    ``-> (action [B, A], z_i [B, Z])``
     The deterministic action (the Gaussian's mean, mapped to the env's bounds as RLlib does:
     ``normalize_actions`` / ``clip_actions``) and the message. ``K`` may be any number,
     including 0; ``mask`` says which of the K are neighbours (within ``comm_radius``).

@@ -3,7 +3,8 @@
 ``python tests/data_parallel_step.py RANK WORLD PORT OUT``: with ``WORLD`` = 2 two such
 processes form a gloo group and each takes its half of the rows (rows ``rank * R ..``); with
 ``WORLD`` = 1 the one learner takes all ``2 R`` rows as one minibatch. Every process writes
-its parameters after the step and the gradients it stepped with to ``OUT`` (``.npz``). Used by tests/test_data_parallel.py.
+its parameters after the step and the gradients it stepped with to ``OUT`` (``.npz``).
+Used by tests/test_data_parallel.py.
 """
 
 from __future__ import annotations

@@ -4,7 +4,8 @@ The last two tests start ``ray start --head`` on 127.0.0.1 with its own ports an
 (once for both) and run a tiny beta search on it the two ways the README tells users: with
 ``ray job submit``, and as ``ray submit tune_experiments/cluster/local.yaml ...`` runs it on
 the head (the script copied to ``~``, then ``python ~/beta_search.py ...`` in the login shell
-Ray opens over SSH, after the YAML's own setup commands). Each checks the results it wrote. The head is stopped by its own process group and temp dir, never with a
+Ray opens over SSH, after the YAML's own setup commands). Each checks the results it wrote.
+The head is stopped by its own process group and temp dir, never with a
 bare ``ray stop`` (which would stop every Ray on the machine).
 """
 

@@ -16,7 +16,6 @@ from rllib_cohet.nn.stacked_parameters import StackedParameters
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID
 
 
-
 def test_surely_finite_finds_every_kind_of_non_finite_entry():
     ok = [torch.zeros(3), torch.full((2, 2), 1e3), torch.tensor(-1.0)]
     assert surely_finite(ok) and surely_finite([])
