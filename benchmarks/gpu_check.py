@@ -54,15 +54,17 @@ from rllib_cohet.intrinsic import intrinsic_reward, neighbour_mask  # noqa: E402
 from rllib_cohet.learners.joint_ppo_terms import diag_gaussian, joint_ppo_terms  # noqa: E402
 from rllib_cohet.nn import HetGPPOConv, StackedMLP, make_mlp  # noqa: E402
 from rllib_cohet.nn.joint_trunk import Trunk, joint_trunk, make_trunk  # noqa: E402
-from rllib_cohet.settings import COMM_RADIUS  # noqa: E402
+from rllib_cohet.settings import COMM_RADIUS, HetGPPOSettings, IntrinsicSettings  # noqa: E402
 
 ATOL = RTOL = 1e-5
 N_AGENTS = 4
 SCENARIO = "navigation"
-#: HetGPPO's model defaults (rl_modules.HETGPPO_DEFAULTS, checked there in tier 2) and
-#: CoHet's dynamics MLP width (IntrinsicSettings.dynamics_hidden).
-SIZES = {"hidden": (128,), "z_dim": 64, "h_dim": 64, "activation": "tanh"}
-DYNAMICS_HIDDEN = 128
+#: HetGPPO's network defaults (the ``policy.model_config`` section, pure Python) and CoHet's
+#: dynamics MLP width (``intrinsic.dynamics_hidden``).
+SIZES = {k: v for k, v in HetGPPOSettings.defaults().items()
+         if k in ("hidden", "z_dim", "h_dim", "activation")}
+SIZES["hidden"] = tuple(SIZES["hidden"])
+DYNAMICS_HIDDEN = IntrinsicSettings.defaults()["dynamics_hidden"]
 FULL = {"envs": (1024, 4096, 16384, 65536), "steps": 20, "rows": 60000,
         "minibatch": 4096, "epochs": 40}
 QUICK = {"envs": (64, 256), "steps": 5, "rows": 2000, "minibatch": 512, "epochs": 2}
@@ -422,13 +424,6 @@ def check_rllib(device: torch.device, quick: bool) -> list[str]:
 
     from rllib_cohet.config import build_ppo_config
     from rllib_cohet.ray_start import ray_init
-    from rllib_cohet.rl_modules import HETGPPO_DEFAULTS
-
-    for key, value in SIZES.items():  # tier 1's networks are the module's defaults
-        default = HETGPPO_DEFAULTS[key]
-        if (tuple(default) if key == "hidden" else default) != value:
-            raise CheckFailed(f"rllib: HETGPPO_DEFAULTS[{key!r}] is "
-                              f"{HETGPPO_DEFAULTS[key]!r}; tier 1 used {value!r}")
     cuda = device.type == "cuda"
     size = ({"num_envs_per_env_runner": 4, "train_batch_size_per_learner": 200,
              "minibatch_size": 200, "num_epochs": 1, "max_steps": 50,

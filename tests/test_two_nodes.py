@@ -28,7 +28,8 @@ import pytest
 from test_cluster import RAY, _free_ports, _head_env, _stop_head
 from waiting import kill_group, wait_for
 
-from rllib_cohet.experiment import ExperimentError, build_config, load_experiment
+from rllib_cohet.experiment import build_config, load_experiment
+from rllib_cohet.settings import ExperimentError
 
 ROOT = Path(__file__).resolve().parent.parent
 SMOKE = ROOT / "configs" / "smoke.yaml"
