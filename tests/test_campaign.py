@@ -47,9 +47,11 @@ NAN = math.nan
 
 
 def _args(tmp_path: Path, *extra: str):
-    """The campaign's options of these flags, with its folders under ``tmp_path``."""
+    """The campaign's options of these flags, with its folders under ``tmp_path``; profile v1
+    unless ``extra`` names one (v1's plan is the whole campaign: search and Table 3)."""
+    profile = [] if "--profile" in extra else ["--profile", "reference_v1"]
     return parse_args(["--results", str(tmp_path / "res"), "--docs", str(tmp_path / "docs"),
-                       "--results-md", str(tmp_path / "results.md"), *extra])[0]
+                       "--results-md", str(tmp_path / "results.md"), *profile, *extra])[0]
 
 
 def _search_row(scenario, variant, mode, beta, seed, agent_return):
@@ -543,7 +545,8 @@ def test_commit_records_commits_the_records_when_a_job_ends_and_when_the_sweep_s
     flags = ["--results", str(tmp_path / "res"), "--docs", str(repo / "docs" / "reproduce"),
              "--results-md", str(repo / "docs" / "results.md"), "--commit-records",
              "--scenarios", "sampling", "--variants", "ippo", "--seeds", "1",
-             "--search-steps", "0", "--table3-steps", "0", "--poll-s", "0.05"]
+             "--search-steps", "0", "--table3-steps", "0", "--poll-s", "0.05",
+             "--profile", "reference_v1"]
     options = parse_args(flags)[0]
     assert commit_records([options.docs], "nothing yet") is None  # no records: no commit
 
@@ -579,7 +582,8 @@ def test_rllib_reproduce_report_only_and_its_user_errors(tmp_path, capsys):
     from rllib_cohet.cli import main
 
     flags = ["--results", str(tmp_path / "res"), "--docs", str(tmp_path / "docs"),
-             "--results-md", str(tmp_path / "results.md"), "--scenarios", "sampling"]
+             "--results-md", str(tmp_path / "results.md"), "--scenarios", "sampling",
+             "--profile", "reference_v1"]
     assert main(["reproduce", "--report-only", *flags]) == 0
     text = (tmp_path / "results.md").read_text()
     assert text.startswith("# Reproducing the paper")

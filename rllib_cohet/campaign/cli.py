@@ -15,8 +15,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from rllib_cohet.campaign.constants import PROFILES, ROOT, SCENARIOS, TABLE3_AGENTS, VARIANTS
+from rllib_cohet.campaign.constants import ROOT, SCENARIOS, TABLE3_AGENTS, VARIANTS
 from rllib_cohet.campaign.options import CampaignOptions
+from rllib_cohet.campaign.profiles import PROFILES
 from rllib_cohet.campaign.schedule import parse_duration
 from rllib_cohet.settings import ExperimentError
 
@@ -27,13 +28,17 @@ ACTIONS = ("report_only", "forget", "why", "dry_run", "build_only")
 def _budget_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--profile", choices=sorted(PROFILES), default="reference",
                    help="reference: configs/reference (the authors' settings, profile v2; "
-                        "default); reference_v1: configs/reference/v1 (profile v1, for old rows); "
-                        "project: configs/")
+                        "default: what v2 changes, rows labelled reference-v2, keys ending "
+                        "in _v2); reference_v1: configs/reference/v1 (profile v1, the first "
+                        "campaign's rows); project: configs/")
     p.add_argument("--steps", type=int, default=204000,
                    help="env steps per Table-1 run (default 204000 = 34 x 6000, 1/294 of the "
                         "paper's 6e7)")
     p.add_argument("--seeds", type=int, default=4, help="Table 1 seeds 0 .. N-1 (default 4)")
-    p.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
+    p.add_argument("--scenarios", nargs="+", choices=SCENARIOS,
+                   help="in the order run (default: the profile's; reference: reverse "
+                        "transport, joint passage, simple spread, navigation, flocking, "
+                        "sampling; the others: Table 1's order)")
     p.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     p.add_argument("--batch", type=int, default=6000, help="env steps per iteration")
     p.add_argument("--envs", type=int, default=30,
@@ -44,14 +49,16 @@ def _budget_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--set", dest="overrides", action="append", default=[],
                    metavar="KEY=VALUE",
                    help="more rllib train --set overrides, e.g. environment.device=cuda")
-    p.add_argument("--search-steps", type=int, default=60000,
-                   help="env steps per beta-search trial (0: no search)")
+    p.add_argument("--search-steps", type=int,
+                   help="env steps per beta-search trial (0: no search; default 60000, "
+                        "profile reference: 0)")
     p.add_argument("--search-seeds", type=int, nargs="+", default=[100, 101],
                    help="consecutive seeds of the search (default 100 101)")
     p.add_argument("--search-percent", type=float, nargs="*", default=[5.0, 20.0, 50.0])
     p.add_argument("--search-plain", type=float, nargs="*", default=[0.1, 1.0])
-    p.add_argument("--table3-steps", type=int, default=204000,
-                   help="env steps per Table-3 run (0: skip Table 3)")
+    p.add_argument("--table3-steps", type=int,
+                   help="env steps per Table-3 run (0: skip Table 3; default 204000, "
+                        "profile reference: 0)")
     p.add_argument("--table3-seeds", type=int, default=2)
     p.add_argument("--table3-agents", nargs="+", type=int, default=list(TABLE3_AGENTS))
 
@@ -64,8 +71,10 @@ def _run_flags(p: argparse.ArgumentParser) -> None:
                    help="e.g. 2h40m: start only jobs expected to end within it, stop the "
                         "rest when it is reached, then write the report")
     p.add_argument("--ray-address", help="run every job on this Ray cluster")
-    p.add_argument("--results", type=Path, default=ROOT / "results" / "reproduce_reference",
-                   help="Tune folders and logs (not committed)")
+    p.add_argument("--results", type=Path,
+                   help="Tune folders and logs (not committed; default "
+                        "results/reproduce_<profile>, reference: results/"
+                        "reproduce_reference_v2, reference_v1: results/reproduce_reference)")
     p.add_argument("--docs", type=Path, default=ROOT / "docs" / "reproduce",
                    help="the CSVs, curves and figures (committed)")
     p.add_argument("--results-md", type=Path, default=ROOT / "docs" / "results.md")
@@ -124,7 +133,7 @@ def parse_args(argv: Sequence[str] | None = None,
     _check(p, args)
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in vars(args).items()
               if k not in ACTIONS}
-    values["results"] = args.results.resolve()
+    values["results"] = args.results.resolve() if args.results else None
     return CampaignOptions(**values), argparse.Namespace(**{k: getattr(args, k)
                                                             for k in ACTIONS})
 

@@ -17,9 +17,6 @@ SCENARIOS = ("flocking", "navigation", "reverse_transport", "sampling", "joint_p
 VARIANTS = {"ippo": "ippo", "hetgppo": "hetgppo", "cohet_team": "team", "cohet_self": "self"}
 #: The CoHet variants (those with a beta, searched in the beta search).
 COHET = ("cohet_team", "cohet_self")
-#: ``--profile`` -> the folder of its experiment files.
-PROFILES = {"reference": "configs/reference", "reference_v1": "configs/reference/v1",
-            "project": "configs"}
 #: The paper's Table 3 agent counts (CoHet_team on navigation).
 TABLE3_AGENTS = (1, 2, 3, 4, 8, 16)
 #: One JSON line per sweep start (date, commit, command), for the report's caption.

@@ -8,20 +8,28 @@ from collections.abc import Sequence
 from rllib_cohet.campaign.constants import SEARCH_CSV, TABLES
 from rllib_cohet.campaign.job import Job
 from rllib_cohet.campaign.options import CampaignOptions
-from rllib_cohet.campaign.plan import done_keys, plan
+from rllib_cohet.campaign.plan import carried_rows, done_keys, finished_rows, plan
+from rllib_cohet.campaign.profiles import UNLABELLED
 from rllib_cohet.campaign.records import remove_rows
 from rllib_cohet.campaign.sweep_log import log_entry
 from rllib_cohet.settings import ExperimentError
 
 
 def _remove(job: Job, options: CampaignOptions) -> int:
-    """Removes ``job``'s rows, curve and Tune folder; returns the rows removed."""
+    """Removes ``job``'s rows (those of the profile's version), curve and Tune folder;
+    returns the rows removed."""
+    version = options.spec.version
+
+    def own(r: dict[str, str]) -> bool:
+        return (r.get("profile") or UNLABELLED) == version
+
     if job.kind == "search":
         cell = (job.scenario, job.variant, job.beta_mode, *job.betas)
-        rows = remove_rows(options.docs / SEARCH_CSV, lambda r: (
+        rows = remove_rows(options.docs / SEARCH_CSV, lambda r: own(r) and (
             r["scenario"], r["variant"], r["beta_mode"], float(r["beta"])) == cell)
     else:
-        rows = remove_rows(options.docs / TABLES[job.kind], lambda r: r["key"] == job.key)
+        rows = remove_rows(options.docs / TABLES[job.kind],
+                           lambda r: own(r) and r["key"] == job.key)
         (options.docs / "curves" / f"{job.key}.csv").unlink(missing_ok=True)
     shutil.rmtree(job.storage(options.results), ignore_errors=True)
     return rows
@@ -37,8 +45,9 @@ def forget(options: CampaignOptions, keys: Sequence[str], why: str) -> None:
     then, unless it finished them itself (the next sweep does).
 
     Raises:
-        ExperimentError: a key is not in the plan or has no row (not done: a sweep may be
-            running it); nothing was changed.
+        ExperimentError: a key is not in the plan, has no row (not done: a sweep may be
+            running it) or is done by a row carried over from an older profile version
+            (forget that with its ``--profile``); nothing was changed.
     """
     jobs = {j.key: j for j in plan(options)}
     unknown = [k for k in keys if k not in jobs]
@@ -51,6 +60,13 @@ def forget(options: CampaignOptions, keys: Sequence[str], why: str) -> None:
     if not_done:
         raise ExperimentError(f"--forget: {', '.join(not_done)}: no row yet (not done, or a sweep "
                           f"is running it); nothing forgotten")
+    spec = options.spec
+    carried = {spec.key(r.key) for r in carried_rows(options, finished_rows(options))}
+    if carried & set(keys):
+        raise ExperimentError(
+            f"--forget: {', '.join(k for k in keys if k in carried)}: done by a clean "
+            f"{spec.carried_from} row (carried over); forget that row with its --profile "
+            f"(the key without {spec.key_suffix!r}), and this job runs; nothing forgotten")
     for key in keys:
         rows = _remove(jobs[key], options)
         print(f"  forgot {key}: {rows} row(s), its curve and its Tune folder", flush=True)

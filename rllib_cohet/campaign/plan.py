@@ -4,14 +4,17 @@ Per scenario (in the order of ``--scenarios``): Table 1 seed by seed (so a campa
 has even cells), then the beta search (one job per (mode, beta), its seeds one after
 another), then Table 1 again at the searched (beta, mode) where the search picked another
 than the profile's own (once every beta of the search has its rows); at the end Table 3.
-Whether a job is done is read from the committed CSVs alone.
+Whether a job is done is read from the committed CSVs alone: a row of the profile's version
+with the job's key, or, for a cell carried over from an older version
+(:mod:`rllib_cohet.campaign.profiles`), a clean row of that version with the job's key before
+the suffix and the job's budget.
 """
 
 from __future__ import annotations
 
 import functools
 
-from rllib_cohet.campaign.constants import COHET, PROFILES, ROOT, SEARCH_CSV, TABLES, VARIANTS
+from rllib_cohet.campaign.constants import COHET, ROOT, SEARCH_CSV, TABLES
 from rllib_cohet.campaign.job import Job, beta_text, search_key
 from rllib_cohet.campaign.options import CampaignOptions
 from rllib_cohet.campaign.records import RunRecord, SearchRecord, read_records
@@ -25,6 +28,23 @@ def profile_beta(config: str) -> tuple[float, str]:
 
     intrinsic = load_experiment(ROOT / config).settings.intrinsic
     return float(intrinsic.beta), str(intrinsic.beta_mode)
+
+
+@functools.cache
+def config_agents(config: str) -> int | None:
+    """The ``n_agents`` an experiment file gives its scenario (None: the scenario's own),
+    for the time estimates (:mod:`rllib_cohet.campaign.schedule` scales other rows' rates
+    to it: reverse transport has 8 agents in v1 and 3 in v2)."""
+    from rllib_cohet.experiment import load_experiment
+
+    n = load_experiment(ROOT / config).settings.environment.scenario_kwargs.get("n_agents")
+    return None if n is None else int(n)
+
+
+def own_searched(options: CampaignOptions) -> list[SearchRecord]:
+    """The beta search's rows of the profile's version."""
+    return [r for r in read_records(options.docs / SEARCH_CSV, SearchRecord)
+            if r.profile == options.spec.version]
 
 
 def chosen_beta(searched: list[SearchRecord], scenario: str,
@@ -61,13 +81,15 @@ def _common_overrides(options: CampaignOptions) -> tuple[str, ...]:
 
 
 def _config(options: CampaignOptions, scenario: str, variant: str) -> str:
-    return f"{PROFILES[options.profile]}/{scenario}_{VARIANTS[variant]}.yaml"
+    return options.spec.config(scenario, variant)
 
 
 def _table1_jobs(options: CampaignOptions, s: str, common: tuple[str, ...]) -> list[Job]:
-    return [Job("table1", f"{s}_{v}_s{seed}", s, v, _config(options, s, v), common,
+    key = options.spec.key
+    return [Job("table1", key(f"{s}_{v}_s{seed}"), s, v, _config(options, s, v), common,
                 options.iterations(options.steps), seed=seed,
-                beta_source="authors" if v in COHET else "")
+                beta_source="authors" if v in COHET else "",
+                n_agents=config_agents(_config(options, s, v)))
             for seed in range(options.seeds) for v in options.variants]
 
 
@@ -78,7 +100,8 @@ def _cohet_variants(options: CampaignOptions) -> list[str]:
 def _search_jobs(options: CampaignOptions, s: str, common: tuple[str, ...]) -> list[Job]:
     if options.search_steps <= 0:
         return []
-    return [Job("search", search_key(s, v, mode, beta), s, v, _config(options, s, v), common,
+    return [Job("search", options.spec.key(search_key(s, v, mode, beta)), s, v,
+                _config(options, s, v), common,
                 options.iterations(options.search_steps), seed=options.search_seeds[0],
                 beta_mode=mode, betas=(beta,))
             for v in _cohet_variants(options) for mode, beta in options.search_grid()]
@@ -98,7 +121,8 @@ def _searched_jobs(options: CampaignOptions, s: str, common: tuple[str, ...],
             continue
         beta, mode = pick
         extra = (f"intrinsic.beta={beta:g}", f"intrinsic.beta_mode={mode}")
-        jobs += [Job("table1", f"{s}_{v}_{beta_text(beta, mode)}_s{seed}", s, v,
+        base = f"{s}_{v}_{beta_text(beta, mode)}"
+        jobs += [Job("table1", options.spec.key(f"{base}_s{seed}"), s, v,
                      _config(options, s, v), (*common, *extra),
                      options.iterations(options.steps), seed=seed, beta_source="searched")
                  for seed in range(options.seeds)]
@@ -108,8 +132,8 @@ def _searched_jobs(options: CampaignOptions, s: str, common: tuple[str, ...],
 def _table3_jobs(options: CampaignOptions, common: tuple[str, ...]) -> list[Job]:
     if options.table3_steps <= 0:
         return []
-    return [Job("table3", f"navigation_cohet_team_n{n}_s{seed}", "navigation", "cohet_team",
-                _config(options, "navigation", "cohet_team"),
+    return [Job("table3", options.spec.key(f"navigation_cohet_team_n{n}_s{seed}"),
+                "navigation", "cohet_team", _config(options, "navigation", "cohet_team"),
                 (*common, f"environment.scenario_kwargs.n_agents={n}"),
                 options.iterations(options.table3_steps), seed=seed, beta_source="authors",
                 n_agents=n)
@@ -123,7 +147,7 @@ def plan(options: CampaignOptions) -> list[Job]:
     has rows in beta_search.csv.
     """
     common = _common_overrides(options)
-    searched = read_records(options.docs / SEARCH_CSV, SearchRecord)
+    searched = own_searched(options)
     jobs: list[Job] = []
     for s in options.scenarios:
         jobs += _table1_jobs(options, s, common)
@@ -138,11 +162,25 @@ def finished_rows(options: CampaignOptions) -> list[RunRecord]:
             for r in read_records(options.docs / name, RunRecord)]
 
 
+def carried_rows(options: CampaignOptions, rows: list[RunRecord]) -> list[RunRecord]:
+    """The rows of ``rows`` that stand for this profile's runs (:mod:`profiles`): of its
+    ``carried_from`` version, in a carried cell, at the authors' beta or none, clean (the
+    commit not ``-dirty``), with the budget of ``options`` (iterations and env steps)."""
+    spec, iterations = options.spec, options.iterations(options.steps)
+    return [r for r in rows
+            if spec.carried_from and r.profile == spec.carried_from and r.table == "table1"
+            and (r.scenario, r.variant) in spec.carried and r.beta_source != "searched"
+            and not r.commit.endswith("-dirty") and r.iterations == iterations
+            and r.env_steps == iterations * options.batch]
+
+
 def done_keys(options: CampaignOptions) -> set[str]:
-    """Keys of the jobs with committed results (rows in the CSVs)."""
-    keys = {r.key for r in finished_rows(options)}
-    searched = read_records(options.docs / SEARCH_CSV, SearchRecord)
-    return keys | {search_key(*cell) for cell in searched_cells(searched)}
+    """Keys of the jobs with committed results: rows in the CSVs of the profile's version,
+    and the rows carried over from an older one (:func:`carried_rows`)."""
+    spec, rows = options.spec, finished_rows(options)
+    keys = {r.key for r in rows if r.profile == spec.version}
+    keys |= {spec.key(r.key) for r in carried_rows(options, rows)}
+    return keys | {spec.key(search_key(*cell)) for cell in searched_cells(own_searched(options))}
 
 
 def pending(options: CampaignOptions, skip: set[str]) -> tuple[list[Job], int]:

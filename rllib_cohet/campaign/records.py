@@ -7,6 +7,11 @@ are not committed).
 
 - ``table1.csv`` / ``table3.csv``: :class:`RunRecord`, one row per run;
 - ``beta_search.csv``: :class:`SearchRecord`, one row per search trial;
+
+every row with the version of the profile that produced it (``profile``: ``reference-v2``,
+``reference-v1``, ``project``; a file written before that column reads as ``reference-v1``,
+:data:`~rllib_cohet.campaign.profiles.UNLABELLED`, and is rewritten with it filled when a
+row is appended);
 - ``curves/<key>.csv``: per training iteration, the run's env steps, returns, raw and added
   r_int and dynamics loss (what Figures 3 and 4 are drawn from).
 """
@@ -26,6 +31,7 @@ from rllib_cohet.campaign.constants import SEARCH_CSV, TABLES
 from rllib_cohet.campaign.git import git_commit
 from rllib_cohet.campaign.job import Job
 from rllib_cohet.campaign.options import CampaignOptions
+from rllib_cohet.campaign.profiles import UNLABELLED
 from rllib_cohet.runs import (
     AGENT_RETURN,
     DYNAMICS_LOSS,
@@ -57,7 +63,8 @@ class RunRecord:
     ``beta`` / ``beta_mode`` are what the run used (empty for IPPO and HetGPPO);
     ``wall_s`` is Tune's ``time_total_s`` (training seconds, over all resumes);
     ``beta_source`` says where the beta came from: ``authors`` (the reference profile's
-    own) or ``searched`` (the beta search's pick).
+    own) or ``searched`` (the beta search's pick); ``profile`` is the version of the profile
+    whose experiment file it ran (:mod:`rllib_cohet.campaign.profiles`).
     """
 
     key: str
@@ -78,6 +85,7 @@ class RunRecord:
     dynamics_loss: float
     wall_s: float
     commit: str
+    profile: str = UNLABELLED
 
 
 @dataclass(frozen=True)
@@ -96,6 +104,7 @@ class SearchRecord:
     r_int_raw: float
     r_int_added: float
     commit: str
+    profile: str = UNLABELLED
 
 
 def final_metrics(run: Run) -> dict[str, float]:
@@ -122,21 +131,55 @@ def _cast(field: dataclasses.Field, text: str):
 
 
 def read_records(path: Path, cls: type) -> list:
-    """The rows of ``path`` as ``cls`` records ([] if the file does not exist)."""
+    """The rows of ``path`` as ``cls`` records ([] if the file does not exist); a column the
+    file lacks takes the field's default (``profile``: ``reference-v1``).
+
+    Raises:
+        ValueError: the file lacks a column that has no default (names it).
+    """
     if not path.is_file():
         return []
     fields = dataclasses.fields(cls)
     with path.open(newline="") as f:
-        return [cls(**{fl.name: _cast(fl, row[fl.name]) for fl in fields})
-                for row in csv.DictReader(f)]
+        reader = csv.DictReader(f)
+        header = reader.fieldnames or []
+        lacking = [fl.name for fl in fields if fl.name not in header
+                   and fl.default is dataclasses.MISSING]
+        if lacking:
+            raise ValueError(f"{path}: no column {', '.join(lacking)} (a {cls.__name__} needs "
+                             f"every one of {', '.join(fl.name for fl in fields)})")
+        return [cls(**{fl.name: _cast(fl, row[fl.name]) for fl in fields if fl.name in row})
+                for row in reader]
+
+
+def _header(path: Path) -> list[str]:
+    with path.open(newline="") as f:
+        return next(csv.reader(f), [])
+
+
+def write_records(path: Path, records: list) -> None:
+    """Writes ``records`` as the whole of ``path`` (header first), replacing it in one
+    ``os.replace``. Floats are written as ``csv`` writes them (``repr``: exact)."""
+    fields = [f.name for f in dataclasses.fields(records[0])]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(dataclasses.asdict(r) for r in records)
+    os.replace(tmp, path)
 
 
 def append_records(path: Path, records: list) -> None:
-    """Appends ``records`` to ``path`` (with the header first if the file is new)."""
+    """Appends ``records`` to ``path`` (with the header first if the file is new). A file
+    with other columns (one written before ``profile`` existed) is first rewritten with
+    this record's columns, its rows read with :func:`read_records`."""
     if not records:
         return
     path.parent.mkdir(parents=True, exist_ok=True)
     fields = [f.name for f in dataclasses.fields(records[0])]
+    if path.is_file() and _header(path) != fields:
+        write_records(path, read_records(path, type(records[0])))
     new = not path.is_file()
     with path.open("a", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=fields)
@@ -190,17 +233,17 @@ def training_seconds(run: Run, wall_s: float) -> float:
     return float(total[-1]) if len(total) else wall_s
 
 
-def _search_rows(job: Job, runs: list[Run], commit: str) -> list[SearchRecord]:
+def _search_rows(job: Job, runs: list[Run], commit: str, version: str) -> list[SearchRecord]:
     rows = [SearchRecord(
         scenario=job.scenario, variant=job.variant, beta_mode=job.beta_mode,
         beta=float(r.cohet.get("beta", math.nan)), seed=int(r.seed or 0),
-        iterations=r.iterations, env_steps=env_steps(r), commit=commit,
+        iterations=r.iterations, env_steps=env_steps(r), commit=commit, profile=version,
         **{k: v for k, v in final_metrics(r).items() if k != "dynamics_loss"})
         for r in runs]
     return sorted(rows, key=lambda r: (r.beta, r.seed))
 
 
-def _run_row(job: Job, run: Run, wall_s: float, commit: str) -> RunRecord:
+def _run_row(job: Job, run: Run, wall_s: float, commit: str, version: str) -> RunRecord:
     cohet = run.cohet
     return RunRecord(
         key=job.key, table=job.kind, scenario=job.scenario, variant=job.variant,
@@ -209,7 +252,7 @@ def _run_row(job: Job, run: Run, wall_s: float, commit: str) -> RunRecord:
         beta_mode=str(cohet.get("beta_mode", "")) if cohet else "",
         beta_source=job.beta_source, seed=job.seed, iterations=run.iterations,
         env_steps=env_steps(run), wall_s=round(training_seconds(run, wall_s), 1), commit=commit,
-        **final_metrics(run))
+        profile=version, **final_metrics(run))
 
 
 def record(job: Job, options: CampaignOptions, wall_s: float,
@@ -229,9 +272,11 @@ def record(job: Job, options: CampaignOptions, wall_s: float,
                 f"iterations (see {storage})")
     commit = commit or git_commit()
     if job.kind == "search":
-        append_records(options.docs / SEARCH_CSV, _search_rows(job, runs, commit))
+        append_records(options.docs / SEARCH_CSV,
+                       _search_rows(job, runs, commit, options.spec.version))
         return None
     (run,) = runs
-    append_records(options.docs / TABLES[job.kind], [_run_row(job, run, wall_s, commit)])
+    append_records(options.docs / TABLES[job.kind],
+                   [_run_row(job, run, wall_s, commit, options.spec.version)])
     write_curve(run, options.docs / "curves" / f"{job.key}.csv")
     return None
