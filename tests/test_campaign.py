@@ -346,7 +346,7 @@ def test_report_intervals_and_verdicts(tmp_path):
             f"1,6000,,,,,\n2,12000,{3 * seed},{seed},,,\n")
     text = _report_text(args)
     # hetgppo: mean 2, s = 1.414, t_{.975,1} = 12.706 -> 2 +- 12.706 (-10.7, 14.7)
-    assert "| sampling | hetgppo |  | 2 ± 1.4 [-10.7, 14.7] (n=2) | 17.81 |" in text
+    assert "| sampling | hetgppo |  | v1 | 2 ± 1.4 [-10.7, 14.7] (n=2) | 17.81 |" in text
     # team - hetgppo = 9: s^2/n = (2/3)/4 + 2/2 = 1.1667, se = 1.0801,
     # nu = 1.1667^2 / (0.1667^2 / 3 + 1^2 / 1) = 1.349; t_{.975,1.349} ~ 7.1: 9 +- 7.6
     team = next(line for line in text.splitlines() if "cohet_team - hetgppo" in line)
@@ -392,7 +392,7 @@ def test_report_of_a_sweep_over_some_scenarios_keeps_the_others_rows(tmp_path):
     text = _report_text(args)
     # flocking's rows are reported although this sweep ran sampling only, in the default
     # order (flocking before sampling); navigation has no rows and is not reported
-    assert "| flocking | hetgppo |  | 2 ± 1.4 [-10.7, 14.7] (n=2) |" in text
+    assert "| flocking | hetgppo |  | v1 | 2 ± 1.4 [-10.7, 14.7] (n=2) |" in text
     assert text.index("| flocking | hetgppo |") < text.index("| sampling | hetgppo |")
     assert "| navigation |" not in text
     assert args.scenarios == ("sampling",)  # the caller's options are left as they were

@@ -100,7 +100,3 @@ def profile(name: str) -> Profile:
         raise ExperimentError(f"profile {name!r}: not a profile; use one of "
                               f"{', '.join(sorted(PROFILES))}") from None
 
-
-def tag(version: str) -> str:
-    """The short name of a row's ``version``: ``v1``, ``v2``, ``project``."""
-    return version.removeprefix("reference-")

@@ -45,6 +45,7 @@ from rllib_cohet.campaign.records import RunRecord, SearchRecord, read_curve, re
 from rllib_cohet.campaign.schedule import format_duration, job_seconds
 from rllib_cohet.campaign.statistics import mean_interval, welch_detectable, welch_difference
 from rllib_cohet.campaign.sweep_log import read_log
+from rllib_cohet.campaign.versions import cell_tag, report_rows, versions_lines
 
 
 @dataclass(frozen=True)
@@ -183,7 +184,7 @@ def _campaign_lines(rec: _Records) -> list[str]:
 
 def _table1(rec: _Records) -> list[str]:
     L = ["## Table 1: final agent return, mean ± std [95% t interval] (seeds)", "",
-         "| scenario | variant | beta | ours | paper |", "|---|---|---|---|---|"]
+         "| scenario | variant | beta | profile | ours | paper |", "|---|---|---|---|---|---|"]
     ordered = sorted(rec.groups.items(), key=lambda g: (
         g[0][0], list(VARIANTS).index(g[1][0].variant), g[0][1]))
     for s in rec.options.scenarios:
@@ -192,8 +193,8 @@ def _table1(rec: _Records) -> list[str]:
                 continue
             beta = f"{rs[0].beta} {rs[0].beta_mode}" if rs[0].beta else ""
             paper = PAPER_TABLE1[s][rs[0].variant] if rs[0].beta_source != "searched" else ""
-            L.append(f"| {s} | {label} | {beta} | {_cell([r.agent_return for r in rs])} | "
-                     f"{paper} |")
+            L.append(f"| {s} | {label} | {beta} | {cell_tag(rs)} | "
+                     f"{_cell([r.agent_return for r in rs])} | {paper} |")
     return L
 
 
@@ -296,11 +297,11 @@ def _figures(rec: _Records) -> list[str]:
 
 def _table3(rec: _Records) -> list[str]:
     o = rec.options
-    iters3 = o.iterations(o.table3_steps)
+    iters3 = o.iterations(o.table3_steps) or max((r.iterations for r in rec.t3), default=0)
     if not iters3:
         return []
     L = ["", f"## Table 3: CoHet_team on navigation, 1-16 agents "
-         f"({_budget(iters3, o.batch)})", "",
+         f"({_budget(iters3, o.batch)}; profile {cell_tag(rec.t3) or 'n/a'})", "",
          "| agents | agent return | raw r_int | paper |", "|---|---|---|---|"]
     for n in o.table3_agents:
         rs = [r for r in rec.t3 if r.n_agents == n]
@@ -395,12 +396,13 @@ def _project_table(path: Path) -> list[str]:
 def _records(options: CampaignOptions) -> _Records:
     """The CSVs, and the options widened to every scenario they hold rows of."""
     docs = options.docs
-    t1 = read_records(docs / TABLES["table1"], RunRecord)
-    t3 = read_records(docs / TABLES["table3"], RunRecord)
-    searched = read_records(docs / SEARCH_CSV, SearchRecord)
+    t1 = report_rows(read_records(docs / TABLES["table1"], RunRecord), options)
+    t3 = report_rows(read_records(docs / TABLES["table3"], RunRecord), options)
+    searched = report_rows(read_records(docs / SEARCH_CSV, SearchRecord), options)
     held = {r.scenario for r in [*t1, *t3, *searched]}
+    order = [*options.spec.scenarios, *(s for s in SCENARIOS if s not in options.spec.scenarios)]
     wide = dataclasses.replace(options, scenarios=tuple(
-        s for s in SCENARIOS if s in options.scenarios or s in held))
+        s for s in order if s in options.scenarios or s in held))
     parent = options.results_md.parent
     rel = docs.relative_to(parent) if docs.is_relative_to(parent) else docs
     return _Records(wide, t1, t3, searched, rel)
@@ -414,7 +416,9 @@ def write_report(options: CampaignOptions) -> Path:
     """
     options.docs.mkdir(parents=True, exist_ok=True)
     rec = _records(options)
-    lines = [*_header(rec), *_budget_lines(rec.options), *_campaign_lines(rec),
+    lines = [*_header(rec), *_budget_lines(rec.options),
+             *versions_lines(rec.options, [*rec.t1, *rec.t3, *rec.searched]),
+             *_campaign_lines(rec),
              *_table1(rec), *_differences(rec), *_table2(rec), *_figures(rec),
              *_table3(rec), *_beta_search(rec), *_full_budget(),
              *_project_profile(options.results_md)]
