@@ -597,3 +597,203 @@ def test_rllib_reproduce_report_only_and_its_user_errors(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         main(["reproduce", "--batch", "100", "--envs", "30"])
     assert e.value.code == 2
+
+
+# -- profile versions (issue 40: the v2 re-run) ----------------------------------------------
+
+REAL_DOCS = ROOT / "docs" / "reproduce"
+CARRIED = {(s, v) for s in ("navigation", "flocking", "sampling") for v in ("ippo", "hetgppo")}
+
+
+def _real_campaign(tmp_path: Path, *extra: str):
+    """Options over a copy of the committed CSVs (the first campaign's 268 rows, all v1)."""
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    for name in ("table1.csv", "table3.csv", "beta_search.csv"):
+        shutil.copy(REAL_DOCS / name, docs / name)
+    return _args(tmp_path, *extra)
+
+
+def test_the_committed_rows_are_all_v1_and_v1s_campaign_is_complete(tmp_path):
+    t1 = read_records(REAL_DOCS / "table1.csv", RunRecord)
+    t3 = read_records(REAL_DOCS / "table3.csv", RunRecord)
+    searched = read_records(REAL_DOCS / "beta_search.csv", SearchRecord)
+    assert (len(t1), len(t3), len(searched)) == (136, 12, 120)
+    assert {r.profile for r in [*t1, *t3, *searched]} == {"reference-v1"}
+    dirty = sorted(r.key for r in [*t1, *t3] if r.commit.endswith("-dirty"))
+    assert dirty == ["joint_passage_ippo_s1", "sampling_cohet_self_s1", "sampling_cohet_self_s2",
+                     "sampling_cohet_self_s3", "sampling_hetgppo_s0", "sampling_hetgppo_s2",
+                     "sampling_ippo_s0"]
+    v1 = _real_campaign(tmp_path, "--profile", "reference_v1")
+    # the first campaign's Tune folders; v2's go elsewhere
+    assert parse_args(["--profile", "reference_v1"])[0].results.name == "reproduce_reference"
+    assert parse_args([])[0].results.name == "reproduce_reference_v2"
+    assert len(plan(v1)) == 208 and {j.key for j in plan(v1)} == done_keys(v1)
+
+
+def test_plan_of_profile_v2_is_what_v2_changes(tmp_path):
+    """Issue 40 item 4: reverse transport, then joint passage and simple spread (all 4
+    variants), then CoHet of navigation, flocking, sampling; their HetGPPO and IPPO carry
+    over from v1, but for the -dirty rows; no beta search, no Table 3; seeds 0-3, 34 x 6000."""
+    args = _real_campaign(tmp_path, "--profile", "reference")
+    assert (args.search_steps, args.table3_steps, args.seeds) == (0, 0, 4)
+    jobs, done = plan(args), done_keys(args)
+    assert len(jobs) == 96 and all(j.kind == "table1" and j.iterations == 34 for j in jobs)
+    assert all(j.key.endswith("_v2") and "/" not in j.key for j in jobs)
+    assert all(j.config.startswith("configs/reference/") and "/v1/" not in j.config
+               for j in jobs)
+    left = [j for j in jobs if j.key not in done]
+    cells: dict[tuple[str, str], list[int]] = {}
+    for j in left:
+        cells.setdefault((j.scenario, j.variant), []).append(j.seed)
+    assert list(dict.fromkeys(s for s, _ in cells)) == [
+        "reverse_transport", "joint_passage", "simple_spread", "navigation", "flocking",
+        "sampling"]  # the order they run in
+    for s in ("reverse_transport", "joint_passage", "simple_spread"):
+        for v in ("ippo", "hetgppo", "cohet_team", "cohet_self"):
+            assert cells.pop((s, v)) == [0, 1, 2, 3]
+    for s in ("navigation", "flocking", "sampling"):
+        for v in ("cohet_team", "cohet_self"):
+            assert cells.pop((s, v)) == [0, 1, 2, 3]
+    # what is left of the carried cells: the -dirty rows, run again under v2
+    assert cells == {("sampling", "ippo"): [0], ("sampling", "hetgppo"): [0, 2]}
+    assert len(left) == 75 and len(done) == 21
+    rt = next(j for j in left if j.scenario == "reverse_transport")
+    assert (rt.key, rt.n_agents) == ("reverse_transport_ippo_s0_v2", 3)  # v1: 8 agents
+    # a carried job is done by its v1 row: forgetting it is done under v1, not here
+    with pytest.raises(ExperimentError, match="sampling_ippo_s1_v2: done by a clean "
+                                              "reference-v1 row"):
+        forget(args, ["sampling_ippo_s1_v2"], "test")
+    # the v1 row carries over only at its budget
+    assert not {j.key for j in plan(replace(args, steps=12000))} & done_keys(
+        replace(args, steps=12000))
+    # the report's Left line: the 75 v2 jobs, estimated from the v1 rows
+    text = _report_text(args)
+    assert "- Campaign: 21 of 96 jobs done; missing: reverse_transport_ippo_s0_v2," in text
+    assert "- Left: 75 jobs, about " in text
+
+
+def test_rows_without_the_profile_column_read_as_v1_and_are_rewritten_with_it(tmp_path):
+    path = tmp_path / "table1.csv"
+    header = ("key,table,scenario,variant,n_agents,beta,beta_mode,beta_source,seed,iterations,"
+              "env_steps,agent_return,team_return,r_int_raw,r_int_added,dynamics_loss,wall_s,"
+              "commit")
+    old = "sampling_ippo_s0,table1,sampling,ippo,3,,,,0,34,204000,69.47714614835783,nan,nan," \
+          "nan,nan,872.1,b562337-dirty"
+    path.write_text(f"{header}\n{old}\n")
+    (row,) = read_records(path, RunRecord)
+    assert (row.profile, row.agent_return, row.commit) == ("reference-v1", 69.47714614835783,
+                                                           "b562337-dirty")
+    new = replace(row, key="sampling_ippo_s0_v2", commit="abc1234", profile="reference-v2")
+    append_records(path, [new])
+    assert path.read_text().splitlines() == [f"{header},profile", f"{old},reference-v1",
+                                             new.key + old[len(row.key):].replace(
+                                                 "b562337-dirty", "abc1234") + ",reference-v2"]
+    (tmp_path / "bad.csv").write_text("key,table\nk,table1\n")
+    with pytest.raises(ValueError, match="no column scenario, variant"):
+        read_records(tmp_path / "bad.csv", RunRecord)
+
+
+def test_a_v2_run_writes_a_v2_row_that_only_v2_counts_done(tmp_path):
+    v2 = _args(tmp_path, "--profile", "reference", "--scenarios", "sampling",
+               "--steps", "12000")
+    v1 = replace(v2, profile="reference_v1")
+    job = next(j for j in plan(v2) if j.key == "sampling_cohet_team_s1_v2")
+    write_trial(job.storage(v2.results) / "exp" / "t0", "cohet_team", 1, [NAN, 8.0],
+                ([-0.5, -0.2], [-0.3, -0.4]))
+    assert record(job, v2, 12.5, commit="abc1234") is None
+    (row,) = read_records(v2.docs / "table1.csv", RunRecord)
+    assert (row.key, row.profile) == ("sampling_cohet_team_s1_v2", "reference-v2")
+    assert (v2.docs / "curves" / "sampling_cohet_team_s1_v2.csv").is_file()
+    assert job.key in done_keys(v2)
+    assert not done_keys(v1)  # v1's sampling_cohet_team_s1 is still to run
+    forget(v2, [job.key], "test")
+    assert not read_records(v2.docs / "table1.csv", RunRecord)
+
+
+def test_report_tags_each_cell_with_the_versions_it_reads(tmp_path):
+    args = _args(tmp_path, "--profile", "reference", "--scenarios", "sampling")
+
+    def row(variant, seed, ret, profile="reference-v1", commit="abc"):
+        cohet = variant.startswith("cohet")
+        return RunRecord(f"sampling_{variant}_s{seed}" + ("_v2" if profile.endswith("2")
+                                                          else ""),
+                         "table1", "sampling", variant, 3, "20" if cohet else "",
+                         "percent" if cohet else "", "authors" if cohet else "", seed, 34,
+                         204000, ret, 3 * ret, NAN, NAN, NAN, 60.0, commit, profile)
+
+    rows = [row("hetgppo", 0, 100.0, commit="abc-dirty"), row("hetgppo", 1, 1.0),
+            row("hetgppo", 0, 2.0, "reference-v2"),  # replaces the dirty seed 0
+            row("ippo", 0, 1.0), row("ippo", 1, 3.0),  # carried, not re-run: v1
+            row("cohet_team", 0, 9.0), row("cohet_team", 1, 9.0),  # replaced as a whole
+            row("cohet_team", 0, 4.0, "reference-v2"),
+            row("cohet_self", 0, 5.0), row("cohet_self", 1, 7.0),  # not re-run yet: v1
+            row("cohet_team", 0, 1.0, "project")]  # another profile's: not read
+    append_records(args.docs / "table1.csv", rows)
+    lines = _report_text(args).splitlines()
+    table = {line.split(" | ")[1]: line for line in lines if line.startswith("| sampling | ")
+             and "(n=" in line and " - " not in line.split(" | ")[1]}
+    assert table["hetgppo"].startswith("| sampling | hetgppo |  | v1+v2 | 1.5 ± 0.71 ")
+    assert table["ippo"].startswith("| sampling | ippo |  | v1 | 2 ± 1.4 ")
+    assert table["cohet_team"].startswith("| sampling | cohet_team | 20 percent | v2 | 4 ± 0 ")
+    assert table["cohet_self"].startswith("| sampling | cohet_self | 20 percent | v1 | 6 ± 1.4")
+    assert any(line.startswith("- Profile versions: each Table 1 row says which version")
+               for line in lines)
+    # profile v1's report reads v1 rows only
+    v1_lines = _report_text(replace(args, profile="reference_v1")).splitlines()
+    assert any(line.startswith("| sampling | hetgppo |  | v1 | 50.5 ± 70 ") for line in v1_lines)
+    assert not any(line.startswith("- Profile versions") for line in v1_lines)
+
+
+def test_the_carried_cells_are_those_whose_v1_and_v2_files_are_the_same_settings():
+    from rllib_cohet.campaign.constants import SCENARIOS, VARIANTS
+    from rllib_cohet.campaign.profiles import PROFILES
+    from rllib_cohet.experiment import load_experiment
+
+    v2 = PROFILES["reference"]
+    assert v2.carried == CARRIED and v2.carried_from == PROFILES["reference_v1"].version
+    same = {(s, v) for s in SCENARIOS for v in VARIANTS
+            if load_experiment(ROOT / PROFILES["reference_v1"].config(s, v)).settings
+            == load_experiment(ROOT / v2.config(s, v)).settings}
+    assert same == CARRIED
+
+
+@pytest.mark.parametrize(("scenario", "variant"), sorted(CARRIED))
+def test_a_carried_cells_v1_and_v2_files_build_the_same_ppo_config(scenario, variant):
+    from golden.record import SKIPPED, normalise
+
+    from rllib_cohet.campaign.profiles import PROFILES
+    from rllib_cohet.experiment import build_config, load_experiment
+
+    built = [normalise({k: x for k, x in build_config(load_experiment(
+        ROOT / PROFILES[p].config(scenario, variant))).to_dict().items() if k not in SKIPPED})
+        for p in ("reference_v1", "reference")]
+    assert built[0] == built[1]
+
+
+def test_a_carried_cell_trains_the_same_first_iteration_in_v1_and_v2(ray_session):
+    """sampling HetGPPO (two of its v1 rows are -dirty and run again under v2), one tiny
+    iteration on seed 0: the same returns and losses to the bit; seed 1 differs."""
+    from rllib_cohet.campaign.profiles import PROFILES
+    from rllib_cohet.experiment import build_config, load_experiment
+
+    tiny = ["config.train_batch_size_per_learner=120", "runner.num_envs_per_env_runner=2",
+            "config.minibatch_size=60", "config.num_epochs=1", "environment.max_steps=60"]
+
+    def first_iteration(profile: str, seed: int) -> list[float]:
+        exp = load_experiment(ROOT / PROFILES[profile].config("sampling", "hetgppo"),
+                              [*tiny, f"runner.seed={seed}"])
+        algo = build_config(exp).build_algo()
+        try:
+            result = algo.train()
+        finally:
+            algo.stop()
+        learners = result["learners"]
+        return [result["env_runners"]["team_episode_return_mean"],
+                *(float(learners[f"agent_{k}"][m]) for k in range(3)
+                  for m in ("policy_loss", "vf_loss"))]
+
+    v1 = first_iteration("reference_v1", 0)
+    assert all(np.isfinite(v1))
+    assert first_iteration("reference", 0) == v1
+    assert first_iteration("reference", 1) != v1
