@@ -81,10 +81,12 @@ class CampaignOptions:
         return [(mode, b) for mode in BETA_MODES for b in betas[mode]]
 
     def dry_run(self) -> CampaignOptions:
-        """One iteration of each kind of job, into ``<results>_dry_run`` (docs inside it)."""
+        """One iteration of each kind of job it plans (the search and Table 3 where on),
+        into ``<results>_dry_run`` (docs inside it)."""
         results = self.results.parent / (self.results.name + "_dry_run")
         return dataclasses.replace(
             self, results=results, docs=results / "docs", steps=self.batch,
-            search_steps=self.batch, table3_steps=self.batch, seeds=1, table3_seeds=1,
+            search_steps=self.batch if self.search_steps else 0,
+            table3_steps=self.batch if self.table3_steps else 0, seeds=1, table3_seeds=1,
             table3_agents=(2,), search_percent=self.search_percent[:1],
             search_plain=self.search_plain[:1])
