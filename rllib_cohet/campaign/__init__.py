@@ -33,7 +33,12 @@ its Tune folder under ``--results`` is still there. ``--commit-records`` commits
 each time a job has written its rows and when a sweep stops.
 
 Modules, each importing only those above it: :mod:`constants`, :mod:`paper`,
-:mod:`options`, :mod:`job`, :mod:`git`, :mod:`sweep_log`, :mod:`statistics`,
-:mod:`records`, :mod:`plan`, :mod:`schedule`, :mod:`launch`, :mod:`forget`, :mod:`sweep`,
-:mod:`figures`, :mod:`report`, :mod:`cli`.
+:mod:`profiles`, :mod:`options`, :mod:`job`, :mod:`git`, :mod:`sweep_log`,
+:mod:`statistics`, :mod:`records`, :mod:`plan`, :mod:`versions`, :mod:`schedule`,
+:mod:`launch`, :mod:`forget`, :mod:`sweep`, :mod:`figures`, :mod:`report`, :mod:`cli`.
+
+Profiles and their versions (:mod:`profiles`): every row says which version produced it
+(``reference-v2``, ``reference-v1``, ``project``), a job is done by a row of its own version
+(v2's keys end in ``_v2``), and the default profile, ``reference`` (v2), plans what v2
+changes, carrying over the v1 rows of the cells whose files build the same in both.
 """
