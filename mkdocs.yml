@@ -35,6 +35,7 @@ nav:
       - Sampling and callbacks: sampling.md
       - Tune searches: beta_search.md
       - Cluster and faults: cluster.md
+      - Running on a GPU: gpu.md
       - Evaluation and results: evaluation.md
   - The paper:
       - Reproducing the paper: reproducing.md
