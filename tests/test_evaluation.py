@@ -15,7 +15,7 @@ from waiting import run
 
 # Imported outside any capsys capture (see tests/test_cli.py).
 import rllib_cohet.config  # noqa: F401
-import rllib_cohet.train  # noqa: F401
+import rllib_cohet.ray_start  # noqa: F401
 from rllib_cohet import cli
 from rllib_cohet.evaluation.marl_eval_layout import read_marl_eval
 from rllib_cohet.settings import EVALUATION_SEED_OFFSET
@@ -192,7 +192,7 @@ def _run_bad(argv: list[str], capsys, monkeypatch) -> str:
     def ray_must_not_start(*args, **kwargs):
         raise AssertionError("Ray was started for a bad input")
 
-    monkeypatch.setattr(rllib_cohet.train, "init_ray", ray_must_not_start)
+    monkeypatch.setattr(rllib_cohet.ray_start, "init_ray", ray_must_not_start)
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err and "Traceback" not in "\n".join(err)
