@@ -201,8 +201,11 @@ def test_settings_keys_are_real_new_stack_arguments():
     training = set(inspect.signature(PPOConfig.training).parameters)
     training |= set(inspect.signature(PPOConfig.__mro__[1].training).parameters)
     assert set(PPOSettings.specs()) <= training
-    assert set(FaultToleranceSettings.specs()) <= set(
-        inspect.signature(PPOConfig.fault_tolerance).parameters)
+    # every fault_tolerance key but Tune's max_trial_failures (FailureConfig) goes to RLlib
+    rllib_keys = set(FaultToleranceSettings().env_runners())
+    assert rllib_keys == set(FaultToleranceSettings.specs()) - {"max_trial_failures"}
+    assert rllib_keys <= set(inspect.signature(PPOConfig.fault_tolerance).parameters)
+    assert "max_failures" in inspect.signature(tune.FailureConfig).parameters
     assert set(schema.CHECKPOINT_KEYS) <= set(inspect.signature(tune.CheckpointConfig).parameters)
     for legacy in (schema.LEGACY_CONFIG_KEYS, schema.MANAGED_CONFIG_KEYS):
         assert not set(legacy) & set(PPOSettings.specs())
