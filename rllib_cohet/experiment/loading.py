@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from rllib_cohet.experiment import schema
+import rllib_cohet.experiment.schema as schema
 from rllib_cohet.experiment.yaml_io import BASE_KEY, apply_override, read_yaml, resolve_base
 from rllib_cohet.settings import ExperimentError, PPOSettings, RunSettings, check_keys
 
