@@ -277,7 +277,8 @@ class EnvSettings(Section):
         "1.5", Spec(f"one of {list(VMAS_SEMANTICS)}, a quoted string (\"1.2\", not 1.2)",
                     lambda v: v in VMAS_SEMANTICS),
         "our choice: the installed VMAS 1.5's scenarios ('1.2': VMAS 1.2.x's rewards and "
-        "physics, the reference code's VMAS, for VMAS_1_2_SCENARIOS)")
+        "physics, the reference code's VMAS, for joint_passage, reverse_transport and "
+        "mpe/simple_spread only)")
     scenario: str = "navigation"
     seed: int | None = None
     #: The keys a file or caller gave (``env_config`` holds those, as given).
