@@ -112,6 +112,10 @@ def build_ppo_config(
     info = probe_scenario(VmasConfig.from_dict(run.environment.env_config()))
     agents, layout = agent_ids(info.n_agents), dataclasses.asdict(info.layout)
     module_specs = _module_specs(run, parts, agents, layout)
+    multi_config: dict[str, Any] | None = {"agent_ids": list(agents)} if parts.joint else None
+    share_groups = _share_groups(run, parts, agents)
+    if share_groups:  # only then: an unshared run's config is as before
+        multi_config["share_groups"] = share_groups
     ppo, runner = run.ppo, run.runner
     learner_config = {
         **(run.intrinsic.learner_config() if run.intrinsic else {}),
@@ -134,7 +138,7 @@ def build_ppo_config(
         .multi_agent(policies=list(agents), policy_mapping_fn=_agent_is_module)
         .rl_module(rl_module_spec=MultiRLModuleSpec(
             multi_rl_module_class=parts.multi_module, rl_module_specs=module_specs,
-            model_config={"agent_ids": list(agents)} if parts.joint else None))
+            model_config=multi_config))
         .training(**ppo.training())
         .learners(num_learners=runner.num_learners,
                   num_gpus_per_learner=runner.num_gpus_per_learner,
@@ -173,6 +177,19 @@ def _parts(run: RunSettings) -> PolicyParts:
     if parts.joint:
         check_model_config(run.policy.model_config)  # the network options' values
     return parts
+
+
+def _share_groups(run: RunSettings, parts: PolicyParts, agents: list[str]) -> list[list[str]]:
+    """``policy.sharing``/``policy.groups`` as groups of agent ids ([]: no sharing)."""
+    policy = run.policy
+    if policy.sharing == "none" and not policy.groups:
+        return []
+    if not parts.joint:
+        joint = [name for name, p in POLICIES.items() if p.joint]
+        raise ExperimentError(
+            f"policy.sharing/policy.groups need a joint policy (policy.name one of {joint}); "
+            f"{policy.name!r} has none: remove them")
+    return policy.share_groups(list(agents))
 
 
 def _module_specs(run: RunSettings, parts: PolicyParts, agents: list[str],

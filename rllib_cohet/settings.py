@@ -298,9 +298,20 @@ DEFAULT_COMM_RADIUS: dict[str, float] = {"joint_passage": 0.6}
 COMM_RADIUS = 0.45
 
 
+#: ``policy.sharing``: each agent its own parameters, or one network for all agents.
+SHARING: tuple[str, ...] = ("none", "all")
+GROUPS = Spec(
+    "a mapping {group name: [agent ids]}",
+    lambda v: isinstance(v, dict) and all(
+        isinstance(k, str) and isinstance(m, list) and m and all(
+            isinstance(a, str) and a for a in m) for k, m in v.items()))
+
+
 @dataclass(frozen=True)
 class PolicySettings(Section):
-    """The policy network every agent runs (its own parameters: one module per agent).
+    """The policy network every agent runs (one module per agent; by default its own
+    parameters, or, with ``sharing``/``groups``, its group's: see
+    :class:`~rllib_cohet.rl_modules.HetGPPOMultiRLModule`).
 
     ``model_config`` keys belong to the chosen module and are checked against its own
     defaults where the config is built (HetGPPO: ``HETGPPO_DEFAULTS``; IPPO: RLlib's
@@ -318,6 +329,48 @@ class PolicySettings(Section):
         "also CoHet's neighbourhood radius")
     model_config: dict[str, Any] = setting(
         dict, MAPPING, "the module's own defaults", factory=True)
+    sharing: str = setting(
+        "none", choice(*SHARING),
+        "our choice: 'none' (HetGPPO: each agent its own parameters); 'all': one network "
+        "for every agent (HomGPPO, the HetGPPO paper's baseline)")
+    groups: dict[str, list[str]] = setting(
+        dict, GROUPS,
+        "our choice: none; {group: [agent ids]} shares parameters within each group "
+        "(sharing by type), the other agents keep their own", factory=True)
+
+    def __post_init__(self) -> None:
+        if self.groups and self.sharing != "none":
+            raise ExperimentError(
+                f"policy.groups is sharing by group; with policy.sharing {self.sharing!r} "
+                f"remove one of them (valid: sharing {list(SHARING)}, or groups)")
+        seen: dict[str, str] = {}
+        for name, members in self.groups.items():
+            for aid in members:
+                if aid in seen:
+                    raise ExperimentError(
+                        f"policy.groups: agent {aid!r} is in two groups ({seen[aid]!r} and "
+                        f"{name!r}); put every agent in at most one group")
+                seen[aid] = name
+
+    def share_groups(self, agents: list[str]) -> list[list[str]]:
+        """The agents that share parameters, groups of 2 or more in ``agents`` order.
+
+        Raises:
+            ExperimentError: A group names an agent ``agents`` does not have.
+        """
+        if self.sharing == "all":
+            return [list(agents)] if len(agents) > 1 else []
+        out = []
+        for name, members in self.groups.items():
+            unknown = [aid for aid in members if aid not in agents]
+            if unknown:
+                raise ExperimentError(
+                    f"policy.groups.{name} names {unknown}, not agents of this scenario; "
+                    f"valid agent ids: {list(agents)}")
+            group = [aid for aid in agents if aid in members]
+            if len(group) > 1:
+                out.append(group)
+        return out
 
     def radius(self, scenario: str) -> float:
         """The communication radius for ``scenario`` (the given one, else our default)."""

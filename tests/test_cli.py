@@ -222,6 +222,22 @@ BAD_FILES = {
                                      "make config.train_batch_size_per_learner a multiple "
                                      "of runner.num_envs_per_env_runner x max(1, "
                                      "runner.num_env_runners) = 60"),
+    "sharing some": (_experiment(policy__sharing="some"),
+                     "policy.sharing must be one of ['none', 'all'], got 'some'"),
+    "group of an unknown agent": (
+        _experiment(policy__groups={"fast": ["agent_0", "agent_9"]}),
+        "policy.groups.fast names ['agent_9'], not agents of this scenario; valid agent ids: "
+        "['agent_0', 'agent_1', 'agent_2', 'agent_3']"),
+    "agent in two groups": (
+        _experiment(policy__groups={"a": ["agent_0", "agent_1"], "b": ["agent_1", "agent_2"]}),
+        "policy.groups: agent 'agent_1' is in two groups ('a' and 'b')"),
+    "sharing all and groups": (
+        _experiment(policy__sharing="all", policy__groups={"a": ["agent_0", "agent_1"]}),
+        "with policy.sharing 'all' remove one of them"),
+    "sharing without a joint policy": (
+        _experiment(variant="ippo_mlp", policy={"sharing": "all"}),
+        "policy.sharing/policy.groups need a joint policy (policy.name one of ['hetgppo', "
+        "'ippo'])"),
     "non-PPO run": (_experiment(run="APPO"), "run: 'APPO' is not supported"),
     "missing env": ({"exp": {"run": "PPO"}}, "experiment 'exp' has no env: key"),
     "two experiments": ({"a": {}, "b": {}}, "expected one top-level experiment name"),

@@ -9,11 +9,14 @@ from ray.rllib.utils.minibatch_utils import MiniBatchCyclicIterator
 from rllib_cohet.learners.aligned_minibatch_iterator import AlignedMiniBatchIterator
 from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.gradient_all_reduce import AllReduceGradientsMixin
+from rllib_cohet.learners.shared_parameters import SharedParametersMixin
 from rllib_cohet.rllib_compat import cyclic_iterator_args
 from rllib_cohet.threads import pin_torch_threads
 
 
-class AlignedPPOTorchLearner(AllReduceGradientsMixin, FastPPOTorchLearner):
+class AlignedPPOTorchLearner(
+    AllReduceGradientsMixin, SharedParametersMixin, FastPPOTorchLearner
+):
     """``PPOTorchLearner`` with :class:`AlignedMiniBatchIterator` minibatches (and the cheaper
     optimizer step of :class:`FastPPOTorchLearner`).
 
@@ -21,7 +24,9 @@ class AlignedPPOTorchLearner(AllReduceGradientsMixin, FastPPOTorchLearner):
     minibatch rows of all agents must be the same sub-env at the same timestep. With
     ``num_learners >= 2`` the gradients are averaged by
     :class:`~rllib_cohet.learners.gradient_all_reduce.AllReduceGradientsMixin` (DDP wrappers
-    would miss the joint forward's calls into other agents' networks).
+    would miss the joint forward's calls into other agents' networks). With parameter
+    sharing, :class:`~rllib_cohet.learners.shared_parameters.SharedParametersMixin` weights
+    the shared agents' losses and ties their parameters after each update.
     """
 
     @override(PPOTorchLearner)

@@ -186,12 +186,21 @@ class StackedMLP:
         self.activation, self.activate_last = activation, activate_last
 
     @classmethod
-    def from_mlps(cls, mlps: Sequence[nn.Sequential]) -> StackedMLP:
+    def from_mlps(cls, mlps: Sequence[nn.Sequential],
+                  index: torch.Tensor | None = None) -> StackedMLP:
         """Stacks the agents' MLPs (differentiably): agent ``k`` is ``mlps[k]``.
 
+        With ``index`` (parameter sharing), ``mlps`` are the slots of a parameter bank (one
+        per group of agents that share parameters) and agent ``k`` runs ``mlps[index[k]]``:
+        the stacked parameters are gathered, ``leaf.index_select(0, index)``, so the
+        forward stays one batched matmul per layer and the backward sums the gradients of
+        a slot's agents into that slot.
+
         Args:
-            mlps: One :func:`make_mlp`-shaped ``nn.Sequential`` per agent, all with the same
-                layer widths, activation and ``activate_last``.
+            mlps: One :func:`make_mlp`-shaped ``nn.Sequential`` per agent (or per slot),
+                all with the same layer widths, activation and ``activate_last``.
+            index: ``[n]`` integer slot of each agent (on the parameters' device), or
+                ``None``: one MLP per agent.
 
         Returns:
             The stacked view; gradients through it reach each ``mlps[k]``'s parameters.
@@ -204,8 +213,12 @@ class StackedMLP:
             raise ValueError("from_mlps needs at least one MLP")
         act0, last0, stacks = _checked_structure(mlps)
         # [n, d_out, d_in] stacked as stored, then viewed as [n, d_in, d_out] (no copy of W.T)
-        weights = [w.leaf().transpose(1, 2) for w, _ in stacks]
-        biases = [b.leaf() for _, b in stacks]
+        if index is None:
+            weights = [w.leaf().transpose(1, 2) for w, _ in stacks]
+            biases = [b.leaf() for _, b in stacks]
+        else:
+            weights = [w.leaf().index_select(0, index).transpose(1, 2) for w, _ in stacks]
+            biases = [b.leaf().index_select(0, index) for _, b in stacks]
         out = cls.__new__(cls)  # the shapes are right by construction: skip __init__'s check
         out.weights, out.biases = weights, biases
         out.activation, out.activate_last = act0 if act0 is not None else nn.Identity(), last0

@@ -8,6 +8,17 @@ each agent's own RLModule), and the graph of all sub-envs is one PyG message-pas
 the whole graph to keep one node. Gradients of agent i's loss reach agent j's encoder
 through z_j (differentiable communication).
 
+**Parameter sharing** (``policy.sharing: all``, HomGPPO; ``policy.groups``: by type):
+``model_config["share_groups"]`` lists groups of agents that share one set of parameters.
+Every agent keeps its own RLModule (its own batch, loss, metrics and checkpoint entry), but
+the joint forward runs every agent of a group on the parameters of the group's first agent,
+its *owner*: the owners' MLPs are the slots of the stacked parameter bank and an index maps
+agent -> slot (:meth:`StackedMLP.from_mlps` with ``index``), so the forward stays batched
+and each owner's gradient is the sum of its group's. The other agents' parameters get no
+gradient; :meth:`tie_shared_parameters` copies the owners' values into them (at setup and
+after every update), so each agent's module alone (export, SND, decentralised execution)
+is the group's network. Without groups none of this runs: the forward is the unshared one.
+
 RLlib's base MultiRLModule calls each sub-module on its own; this class overrides
 ``_forward_inference``, ``_forward_exploration`` and ``_forward_train`` with the joint
 forward. Every agent's batch must be present and row-aligned (row r of every agent: the same
@@ -17,6 +28,7 @@ sub-env at the same timestep), which the batched EnvRunner and
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import torch
@@ -58,6 +70,70 @@ class HetGPPOMultiRLModule(MultiRLModule):
             )
         ((self.layout, self.comm_radius, self.node_velocity, edge_distance),) = shared
         self.conv = self.make_conv(edge_distance)
+        self._setup_sharing(list((self.model_config or {}).get("share_groups") or ()))
+
+    def _setup_sharing(self, groups: list[list[str]]) -> None:
+        """The owners (slots) and the agent -> slot index of ``share_groups``."""
+        owner = {aid: aid for aid in self.agent_ids}
+        for group in groups:
+            bad = [aid for aid in group if aid not in owner or owner[aid] != aid]
+            if bad or len(group) < 2:
+                raise ValueError(
+                    f"share_groups must be disjoint groups of 2 or more of {self.agent_ids}; "
+                    f"got {groups}")
+            for aid in group:
+                owner[aid] = group[0]
+        #: Agent id -> the agent whose parameters it runs (itself when unshared).
+        self.owner = owner
+        #: The slots of the parameter bank: the agents that own parameters, in agent order.
+        self.owners = [aid for aid in self.agent_ids if owner[aid] == aid]
+        self._slot_index = (torch.tensor([self.owners.index(owner[aid])
+                                          for aid in self.agent_ids]) if groups else None)
+        self._slot_index_on: dict[torch.device, torch.Tensor] = {}
+        self.tie_shared_parameters()
+
+    @property
+    def shares_parameters(self) -> bool:
+        """Whether some agents share parameters (``share_groups`` given)."""
+        return self._slot_index is not None
+
+    def stacked(self, network: Callable[[Any], torch.nn.Module]) -> StackedMLP:
+        """``network(agent module)`` of every agent, stacked in agent order (shared: each
+        agent runs its owner's, gathered from the owners' stack)."""
+        if self._slot_index is None:
+            return StackedMLP.from_mlps([network(self._rl_modules[aid])
+                                         for aid in self.agent_ids])
+        mlps = [network(self._rl_modules[aid]) for aid in self.owners]
+        device = next(mlps[0].parameters()).device
+        index = self._slot_index_on.get(device)
+        if index is None:
+            index = self._slot_index_on[device] = self._slot_index.to(device)
+        return StackedMLP.from_mlps(mlps, index=index)
+
+    def loss_weights(self) -> dict[str, float]:
+        """Agent id -> the weight of its loss: ``1 / |group|`` for shared agents, so an
+        owner's gradient is that of the mean loss over all its group's rows (one module fed
+        every agent's rows); unshared agents are absent (weight 1)."""
+        size: dict[str, int] = {}
+        for aid in self.agent_ids:
+            size[self.owner[aid]] = size.get(self.owner[aid], 0) + 1
+        return {aid: 1.0 / size[self.owner[aid]] for aid in self.agent_ids
+                if size[self.owner[aid]] > 1}
+
+    def tie_shared_parameters(self) -> None:
+        """Copies every owner's parameters into the other agents of its group (no-op
+        without sharing)."""
+        if self._slot_index is None:
+            return
+        dst, src = [], []
+        for aid in self.agent_ids:
+            if self.owner[aid] != aid:
+                mine = list(self._rl_modules[aid].parameters())
+                theirs = list(self._rl_modules[self.owner[aid]].parameters())
+                dst += mine
+                src += theirs
+        with torch.no_grad():
+            torch._foreach_copy_(dst, src)
 
     def make_conv(self, edge_distance: bool) -> torch.nn.Module:
         """The aggregation of Eq. 1 (the fair IPPO's subclass returns one without messages)."""
@@ -72,17 +148,16 @@ class HetGPPOMultiRLModule(MultiRLModule):
 
     def _trunk_output(self, obs: torch.Tensor, part: str) -> torch.Tensor:
         """``[B, n, S] -> [B, n, H]``: Eq. 1 on every agent's ``part`` ("policy"/"value") trunk."""
-        trunks = [self._rl_modules[aid].trunk(part) for aid in self.agent_ids]
-        omega = StackedMLP.from_mlps([t.omega for t in trunks])
+        omega = self.stacked(lambda m: m.trunk(part).omega)
         x = self.layout.features(obs, keep_velocity=self.node_velocity)
-        phi = [t.phi for t in trunks]
+        messages = self._rl_modules[self.agent_ids[0]].trunk(part).phi is not None
         return self.conv(
             omega(x),  # z_i = omega_i(x_i)
             self.layout.position(obs),
             self.layout.velocity(obs),
             self.comm_radius,
-            psi=StackedMLP.from_mlps([t.psi for t in trunks]),
-            phi=None if phi[0] is None else StackedMLP.from_mlps(phi),
+            psi=self.stacked(lambda m: m.trunk(part).psi),
+            phi=self.stacked(lambda m: m.trunk(part).phi) if messages else None,
         )
 
     @property
@@ -108,7 +183,7 @@ class HetGPPOMultiRLModule(MultiRLModule):
         """Action distribution inputs per agent (and the value's h_i as ``EMBEDDINGS``)."""
         obs = self._stack(batch)
         h = self._trunk_output(obs, "policy")
-        pi = StackedMLP.from_mlps([self._rl_modules[aid].pi for aid in self.agent_ids])
+        pi = self.stacked(lambda m: m.pi)
         # Per-agent columns by one unbind (its backward stacks the agents' gradients; indexing
         # each agent's column instead allocates and fills a zero [B, n, D] tensor per agent).
         dist_inputs = pi(h).unbind(1)  # Omega_i(h_i)
