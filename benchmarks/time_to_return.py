@@ -1,7 +1,8 @@
 """Training time until a per-agent return is reached: this project beside BenchMARL 1.5.2.
 
     OMP_NUM_THREADS=1 python benchmarks/time_to_return.py [--target 0.4] [--seeds 0 1 2]
-        [--setups benchmarl_ippo benchmarl_gnn hetgppo ippo] [--max-iterations 30]
+        [--setups benchmarl_ippo benchmarl_gnn hetgppo ippo homgppo ippo_shared]
+        [--max-iterations 30]
 
 BenchMARL's navigation task with its own settings on both sides (3 agents, 100-step
 episodes, ``shared_rew`` false, lidar range 0.35, agent radius 0.1, no heterogeneity; lr 5e-5,
@@ -10,7 +11,9 @@ episodes, ``shared_rew`` false, lidar range 0.35, agent radius 0.1, no heterogen
 - ``benchmarl_ippo``: BenchMARL IPPO with its default MLP (one network shared by the agents);
 - ``benchmarl_gnn``: BenchMARL IPPO with the GNN actor of ``peer_benchmarl.py``;
 - ``hetgppo``, ``ippo``: ours (one RLModule per agent; ``ippo`` is HetGPPO's network without
-  messages).
+  messages);
+- ``homgppo``, ``ippo_shared``: the same two with ``policy.sharing: all`` (one network for
+  every agent, as BenchMARL's IPPO shares one; ``homgppo`` is the HetGPPO paper's HomGPPO).
 
 Each (setup, seed) trains up to ``--max-iterations`` iterations, one run at a time. The time
 to the target is the sum of the iterations' wall seconds up to and including the first whose
@@ -46,7 +49,8 @@ TASK = {"n_agents": 3, "shared_rew": False, "lidar_range": 0.35, "agent_radius":
         "collisions": True, "agents_with_same_goal": 1, "observe_all_goals": False,
         "split_goals": False}
 SETUPS = {"benchmarl_ippo": PAIRS["ippo"][0], "benchmarl_gnn": PAIRS["gnn"][0],
-          "hetgppo": "hetgppo", "ippo": "ippo"}
+          "hetgppo": ("hetgppo", "none"), "ippo": ("ippo", "none"),
+          "homgppo": ("hetgppo", "all"), "ippo_shared": ("ippo", "all")}
 
 
 def first_reaching(returns: list[float], seconds: list[float], target: float) -> tuple:
@@ -74,10 +78,14 @@ def run_benchmarl(python: Path, model: tuple[str, ...], seed: int, iterations: i
             _column(scalars / "timers_iteration_time.csv"))
 
 
-def run_ours(variant: str, seed: int, iterations: int, target: float) -> tuple[list, list]:
-    """(per-agent return, wall seconds) of each iteration, stopping at ``target``."""
+def run_ours(setup: tuple[str, str], seed: int, iterations: int, target: float
+             ) -> tuple[list, list]:
+    """(per-agent return, wall seconds) of each iteration of ``(variant, policy.sharing)``,
+    stopping at ``target``."""
+    variant, sharing = setup
     algo = build_ppo_config(
-        "navigation", variant, scenario_kwargs=TASK, max_steps=100, heterogeneity="none",
+        "navigation", variant, sharing=sharing, scenario_kwargs=TASK, max_steps=100,
+        heterogeneity="none",
         num_envs_per_env_runner=60, train_batch_size_per_learner=6000, minibatch_size=400,
         num_epochs=45, lr=5e-5, seed=seed,
     ).build_algo()

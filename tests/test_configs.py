@@ -21,7 +21,10 @@ SCENARIO_OF_FILE = {
     "simple_spread": "mpe/simple_spread",
 }
 VARIANT_OF_FILE = {"team": "cohet_team", "self": "cohet_self", "hetgppo": "hetgppo", "ippo": "ippo"}
-EXPERIMENT_FILES = sorted(p for p in CONFIGS.glob("*.yaml") if p.stem != "smoke")
+#: Experiment files beyond the scenario x variant grid: name -> what they build.
+EXTRA_FILES = {"navigation_homgppo.yaml": "hetgppo with policy.sharing: all (HomGPPO)"}
+EXPERIMENT_FILES = sorted(p for p in CONFIGS.glob("*.yaml")
+                          if p.stem != "smoke" and p.name not in EXTRA_FILES)
 #: The reference profile (the authors' settings): one folder, its bases in reference/base/.
 REFERENCE_FILES = sorted(CONFIGS.glob("reference/*.yaml"))
 
@@ -35,7 +38,18 @@ def test_every_scenario_and_variant_has_a_config():
     bases = {p for p in every_yaml if p.parts[-2:-1] == ("base",)}
     assert every_yaml - bases == {*(p.relative_to(CONFIGS) for p in EXPERIMENT_FILES),
                                   *(p.relative_to(CONFIGS) for p in REFERENCE_FILES),
-                                  Path("smoke.yaml")}  # no experiment file goes untested
+                                  Path("smoke.yaml"), *map(Path, EXTRA_FILES)}
+    # (no experiment file goes untested)
+
+
+def test_homgppo_config_shares_every_agents_parameters():
+    exp = load_experiment(CONFIGS / "navigation_homgppo.yaml")
+    assert (exp.name, exp.scenario, exp.variant) == ("navigation_homgppo", "navigation",
+                                                     "hetgppo")
+    config = build_config(exp)
+    agents = [mid for mid in config.rl_module_spec.rl_module_specs if mid.startswith("agent_")]
+    assert config.rl_module_spec.model_config == {"agent_ids": agents,
+                                                  "share_groups": [agents]}
 
 
 def scenario_of(path: Path) -> str:

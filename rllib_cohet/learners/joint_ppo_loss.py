@@ -62,6 +62,12 @@ class JointPPOLossMixin(PerUpdateMetricsMixin):
     @override(Learner)
     def compute_losses(self, *, fwd_out: dict[str, Any], batch: dict[str, Any]) -> dict[str, Any]:
         group = self._joint_group(fwd_out, batch) if self._joint_loss else []
+        module = self.module.unwrapped() if hasattr(self.module, "unwrapped") else self.module
+        if getattr(module, "shares_parameters", False) and group != module.agent_ids:
+            raise ValueError(
+                "parameter sharing (policy.sharing/groups) needs the joint PPO loss of every "
+                f"agent (each shared value head is its owner's); it covers {group} of "
+                f"{module.agent_ids}")
         losses = self._joint_ppo_losses(group, fwd_out, batch) if group else {}
         rest = {mid: out for mid, out in fwd_out.items() if mid not in losses}
         if rest:
@@ -131,8 +137,10 @@ class JointPPOLossMixin(PerUpdateMetricsMixin):
             advantages * ratio,
             advantages * torch.clamp(ratio, 1 - config.clip_param, 1 + config.clip_param),
         )
-        values = torch.stack([  # V_i: each agent's own value head on its h_i
-            self.module[mid].unwrapped().compute_values(
+        owner = getattr(self.module.unwrapped() if hasattr(self.module, "unwrapped")
+                        else self.module, "owner", {})
+        values = torch.stack([  # V_i: each agent's own value head (shared: its owner's) on h_i
+            self.module[owner.get(mid, mid)].unwrapped().compute_values(
                 batch[mid], embeddings=fwd_out[mid].get(Columns.EMBEDDINGS))
             for mid in group
         ])

@@ -77,7 +77,7 @@ class HetGPPOMultiRLModule(MultiRLModule):
         owner = {aid: aid for aid in self.agent_ids}
         for group in groups:
             bad = [aid for aid in group if aid not in owner or owner[aid] != aid]
-            if bad or len(group) < 2:
+            if bad or len(set(group)) != len(group) or len(group) < 2:
                 raise ValueError(
                     f"share_groups must be disjoint groups of 2 or more of {self.agent_ids}; "
                     f"got {groups}")
