@@ -64,6 +64,12 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     ev.add_argument("checkpoint", help="a checkpoint_* folder, or a trial / experiment "
                     "folder (its newest checkpoint)")
     ev.add_argument("--episodes", type=int, default=10, help="episodes (default 10)")
+    ev.add_argument("--shift", action="append", default=[], metavar="KEY=VALUE[,VALUE...]",
+                    help="evaluate under a shift, one row per value: obs_noise=<std>@<agent|all>, "
+                    "comm_radius=<r>, drop=<agent>, environment.scenario_kwargs.<key>=<value> "
+                    "(repeatable)")
+    ev.add_argument("--shift-csv", default="shift.csv", metavar="PATH",
+                    help="the CSV of the --shift rows (default ./shift.csv)")
 
     rend = sub.add_parser("render", help="one deterministic episode of a checkpoint as a GIF "
                           "or MP4")
@@ -92,6 +98,9 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                       help="one line per variant (mean +- std over its seeds), not per run")
     plot.add_argument("--x", choices=("env_steps", "iteration"), default="env_steps",
                       help="x axis (default env_steps)")
+    plot.add_argument("--shift", action="store_true",
+                      help="RUNS are CSVs of `evaluate --shift`: return against the shifted "
+                      "value, one line per run")
     from rllib_cohet.evaluation.report import add_parser as add_report_parser
 
     add_report_parser(sub)
@@ -176,10 +185,23 @@ def _evaluate(args: argparse.Namespace, prog: str) -> int:
     from rllib_cohet.evaluate import evaluate, find_checkpoint
     from rllib_cohet.train import init_ray
 
-    find_checkpoint(args.checkpoint)  # a bad path is an error before Ray starts
+    checkpoint = find_checkpoint(args.checkpoint)  # a bad path is an error before Ray starts
+    shifts = []
+    if args.shift:
+        from rllib_cohet.shift import checkpoint_facts, parse_shift
+
+        facts = checkpoint_facts(checkpoint)
+        shifts = [s for spec in args.shift for s in parse_shift(spec, facts)]
     started = init_ray(None)
     try:
-        print(evaluate(args.checkpoint, args.episodes).report(), flush=True)
+        if shifts:
+            from rllib_cohet.shift import evaluate_shift, report, write_csv
+
+            rows = evaluate_shift(checkpoint, shifts, args.episodes)
+            print(report(rows), flush=True)
+            print(f"wrote {write_csv(rows, args.shift_csv)}")
+        else:
+            print(evaluate(args.checkpoint, args.episodes).report(), flush=True)
     finally:
         if started:
             import ray
@@ -230,6 +252,13 @@ def _export(args: argparse.Namespace, prog: str) -> int:
 
 
 def _plot(args: argparse.Namespace, prog: str) -> int:
+    if args.shift:
+        from rllib_cohet.plots import plot_shift
+        from rllib_cohet.shift import read_csv
+
+        for path in plot_shift([read_csv(p) for p in args.runs], args.out):
+            print(f"wrote {path}")
+        return 0
     from rllib_cohet.plots import plot_learning_curves
     from rllib_cohet.runs import ENV_STEPS, ITERATION, find_runs
 

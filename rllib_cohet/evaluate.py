@@ -12,9 +12,10 @@ Checkpoints are pickles: restore only checkpoints from trusted sources.
 from __future__ import annotations
 
 import pickle
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -35,11 +36,14 @@ class Evaluation:
         checkpoint: The checkpoint folder evaluated.
         scenario: The scenario it was trained (and evaluated) on.
         agent_returns: ``{agent_id: [return of episode 0, ...]}``.
+        snd: System Neural Diversity on the episodes' states (:func:`team_snd`; ``nan``
+            for a module without the joint HetGPPO forward).
     """
 
     checkpoint: Path
     scenario: str
     agent_returns: dict[str, list[float]]
+    snd: float = float("nan")
 
     @property
     def team_returns(self) -> np.ndarray:
@@ -57,6 +61,7 @@ class Evaluation:
             f"scenario {self.scenario}, {n_eps} episodes, deterministic (explore=False)",
         ]
         lines += [f"  {name:<12s} return {r.mean():10.4f} +- {r.std():.4f}" for name, r in rows]
+        lines.append(f"  SND (System Neural Diversity) {self.snd:.4f}")
         return "\n".join(lines)
 
 
@@ -95,12 +100,24 @@ def evaluate(checkpoint: str | Path, episodes: int = 10) -> Evaluation:
         returns = {
             aid: [float(ep.agent_episodes[aid].get_return()) for ep in done] for aid in agent_ids
         }
-        return Evaluation(path, algo.config.env_config.get("scenario", "?"), returns)
+        snd, _ = team_snd(runner.module, done)
+        return Evaluation(path, algo.config.env_config.get("scenario", "?"), returns, snd)
     finally:
         algo.stop()
 
 
-def restore_for_rollouts(path: Path, num_envs: int | None = None) -> Algorithm:
+def stored_config(path: Path) -> Any:
+    """The config a checkpoint was built with (its constructor arguments, the file
+    ``from_checkpoint`` reads; imports RLlib, does not start Ray)."""
+    from ray.rllib.algorithms.algorithm import Algorithm
+
+    with open(path / Algorithm.CLASS_AND_CTOR_ARGS_FILE_NAME, "rb") as f:
+        args, kwargs = pickle.load(f)["ctor_args_and_kwargs"]
+    return kwargs.get("config", args[0] if args else None)
+
+
+def restore_for_rollouts(path: Path, num_envs: int | None = None,
+                         env_config: Callable[[dict], dict] | None = None) -> Algorithm:
     """``Algorithm.from_checkpoint`` with the stored config changed to ``num_env_runners=0``.
 
     A run trained with remote EnvRunners has a local EnvRunner without an env; evaluating
@@ -110,20 +127,54 @@ def restore_for_rollouts(path: Path, num_envs: int | None = None) -> Algorithm:
     Args:
         path: The checkpoint folder.
         num_envs: Sub-envs of the local runner (default: as trained).
+        env_config: Maps the stored ``env_config`` to the one to evaluate on (default: as
+            trained; ``rllib evaluate --shift`` changes scenario kwargs).
     """
     from ray.rllib.algorithms.algorithm import Algorithm
     from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
 
-    with open(path / Algorithm.CLASS_AND_CTOR_ARGS_FILE_NAME, "rb") as f:
-        args, kwargs = pickle.load(f)["ctor_args_and_kwargs"]
-    config = kwargs.get("config", args[0] if args else None)
+    config = stored_config(path)
     runners = {"num_env_runners": 0}
     if num_envs is not None:
         runners["num_envs_per_env_runner"] = num_envs
     if isinstance(config, AlgorithmConfig):
         config = config.copy(copy_frozen=False).env_runners(**runners)
+        if env_config is not None:
+            config.environment(env_config=env_config(dict(config.env_config)))
     elif isinstance(config, dict):
         config = {**config, **runners}
     else:
         return Algorithm.from_checkpoint(str(path))
     return Algorithm.from_checkpoint(str(path), config=config)
+
+
+def team_snd(module: Any, episodes: list, max_states: int = 512) -> tuple[float, list]:
+    """SND of a HetGPPO/IPPO team on the states of ``episodes`` (``nan`` for other modules).
+
+    The states are the episodes' observations (every agent's, aligned by timestep), at
+    most ``max_states`` of them evenly spaced; the samples follow the swap rule of
+    :func:`rllib_cohet.diversity.hetgppo_action_samples`.
+
+    Returns:
+        ``(SND, per-pair matrix as nested lists)``.
+    """
+    import torch
+
+    from rllib_cohet.diversity import hetgppo_action_samples, snd_matrix
+    from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule
+
+    if not isinstance(module, HetGPPOMultiRLModule) or not episodes:
+        return float("nan"), []
+    ids = module.agent_ids
+    obs = np.concatenate([
+        np.stack([np.asarray(ep.agent_episodes[aid].get_observations())[:-1] for aid in ids],
+                 axis=1) for ep in episodes])
+    if len(obs) > max_states:
+        obs = obs[np.linspace(0, len(obs) - 1, max_states).astype(int)]
+    device = next(module[ids[0]].parameters()).device
+    with torch.no_grad():
+        x = torch.as_tensor(obs, dtype=torch.float32, device=device)
+        matrix = snd_matrix(*hetgppo_action_samples(module, x))
+    n = len(ids)
+    snd = float(matrix[torch.triu_indices(n, n, 1).unbind(0)].mean()) if n > 1 else 0.0
+    return snd, matrix.cpu().tolist()

@@ -148,3 +148,56 @@ def plot_learning_curves(
             if path is not None:
                 written.append(path)
     return written
+
+
+def plot_shift(tables: Sequence[Sequence[dict[str, str]]], out_dir: str | Path) -> list[Path]:
+    """Return against the shifted value, one PNG per shift key, one line per run.
+
+    Args:
+        tables: The rows of ``rllib evaluate --shift`` CSVs
+            (:func:`rllib_cohet.shift.read_csv`), one table per run (or several runs per
+            table: rows are grouped by their ``run`` column).
+        out_dir: Folder for ``shift_<key>.png``.
+
+    Returns:
+        The files written: ``<out_dir>/shift_<key>.png`` with the team return's mean and its
+        95% interval (error bars) at each value.
+    """
+    from matplotlib.figure import Figure
+
+    by_key: dict[str, dict[str, list[dict[str, str]]]] = defaultdict(lambda: defaultdict(list))
+    for table in tables:
+        for row in table:
+            by_key[row["shift"]][row["run"]].append(row)
+    written = []
+    for key, runs in sorted(by_key.items()):
+        fig = Figure(figsize=(6.4, 4.0), layout="constrained")
+        ax = fig.add_subplot()
+        categorical = any(not np.isfinite(float(r["x"])) for rows in runs.values() for r in rows)
+        ticks: list[str] = []
+        for run, rows in sorted(runs.items()):
+            if categorical:
+                for r in rows:
+                    if r["value"] not in ticks:
+                        ticks.append(r["value"])
+                xs = np.array([ticks.index(r["value"]) for r in rows], dtype=float)
+            else:
+                xs = np.array([float(r["x"]) for r in rows])
+            mean = np.array([float(r["team_return_mean"]) for r in rows])
+            low = np.array([float(r["team_return_ci95_low"]) for r in rows])
+            high = np.array([float(r["team_return_ci95_high"]) for r in rows])
+            order = np.argsort(xs)
+            err = np.nan_to_num(np.stack([mean - low, high - mean])[:, order])
+            ax.errorbar(xs[order], mean[order], yerr=err, marker="o", capsize=3, label=run)
+        if categorical:
+            ax.set_xticks(range(len(ticks)), ticks)
+        ax.set_xlabel(key if key != "drop" else "dropped agent")
+        ax.set_ylabel("team return (mean, 95% interval)")
+        ax.set_title(f"evaluation under shift: {key}")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize="small")
+        out = Path(out_dir) / f"shift_{key.replace('.', '_')}.png"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(out, dpi=110)
+        written.append(out)
+    return written
