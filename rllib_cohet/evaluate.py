@@ -143,6 +143,8 @@ def restore_for_rollouts(path: Path, num_envs: int | None = None,
             config.environment(env_config=env_config(dict(config.env_config)))
     elif isinstance(config, dict):
         config = {**config, **runners}
+        if env_config is not None:
+            config["env_config"] = env_config(dict(config.get("env_config") or {}))
     else:
         return Algorithm.from_checkpoint(str(path))
     return Algorithm.from_checkpoint(str(path), config=config)

@@ -176,9 +176,13 @@ def checkpoint_facts(checkpoint: Path) -> CheckpointFacts:
     from rllib_cohet.evaluate import stored_config
     from rllib_cohet.export import checkpoint_agents
 
-    config = stored_config(checkpoint)
-    env_config = dict(getattr(config, "env_config", None) or {})
-    specs = getattr(getattr(config, "rl_module_spec", None), "rl_module_specs", None) or {}
+    config = stored_config(checkpoint)  # an AlgorithmConfig, or its to_dict()
+
+    def field(name: str) -> Any:
+        return config.get(name) if isinstance(config, dict) else getattr(config, name, None)
+
+    env_config = dict(field("env_config") or {})
+    specs = getattr(field("_rl_module_spec"), "rl_module_specs", None) or {}
     agents = checkpoint_agents(checkpoint)
     communicates = any("comm_radius" in (getattr(specs.get(a), "model_config", None) or {})
                        for a in agents)
