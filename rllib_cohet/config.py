@@ -27,6 +27,7 @@ from rllib_cohet.envs.vmas_batch import VmasConfig, agent_ids
 from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
 from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
 from rllib_cohet.learners.cohet_learner import COHET_LEARNERS
+from rllib_cohet.learners.diversity_metrics import move_diversity_to_top
 from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID, CoHetDynamicsModule
@@ -37,7 +38,12 @@ from rllib_cohet.rl_modules.hetgppo_agent_module import (
     check_model_config,
 )
 from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule, IPPOMultiRLModule
-from rllib_cohet.settings import INTRINSIC_VARIANTS, ExperimentError, RunSettings
+from rllib_cohet.settings import (
+    INTRINSIC_VARIANTS,
+    DiversitySettings,
+    ExperimentError,
+    RunSettings,
+)
 
 
 @dataclass(frozen=True)
@@ -122,6 +128,13 @@ def build_ppo_config(
         # What the run is, readable from Tune's params.json (rllib_cohet.runs labels plots).
         "rllib_cohet": {"variant": run.variant, "policy": run.policy.name},
     }
+    if run.diversity.interval > 0:  # only then: a run without it builds as before
+        if not parts.joint:
+            raise ExperimentError(
+                f"diversity.interval needs a joint policy (policy.name one of "
+                f"{[n for n, p in POLICIES.items() if p.joint]}); {run.policy.name!r} has "
+                f"none: set diversity.interval to 0")
+        learner_config[DiversitySettings.LEARNER_KEY] = dataclasses.asdict(run.diversity)
     total_batch = ppo.train_batch_size_per_learner * max(1, runner.num_learners)
     steps_per_runner = total_batch / max(1, runner.num_env_runners)
     fragment = max(1, math.ceil(steps_per_runner / runner.num_envs_per_env_runner))
@@ -150,6 +163,8 @@ def build_ppo_config(
     if runner.callbacks is not None:
         config.callbacks(import_callbacks(runner.callbacks)
                          if isinstance(runner.callbacks, str) else runner.callbacks)
+    if run.diversity.interval > 0:
+        config.callbacks(on_train_result=move_diversity_to_top)
     return config
 
 

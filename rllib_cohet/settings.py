@@ -9,6 +9,7 @@ YAML section           class                        what it holds
 ``runner:``            :class:`RunnerSettings`      sampling and resources
 ``fault_tolerance:``   :class:`FaultToleranceSettings`  restarting crashed EnvRunners
 ``config:``            :class:`PPOSettings`         PPO's own keys, RLlib's names
+``diversity:``         :class:`DiversitySettings`   SND logged during training
 =====================  ===========================  ===========================================
 
 Each field holds its default, what it accepts (a :class:`Spec`, which gives the error
@@ -449,6 +450,32 @@ class IntrinsicSettings(Section):
 
 
 @dataclass(frozen=True)
+class DiversitySettings(Section):
+    """System Neural Diversity (SND, :mod:`rllib_cohet.diversity`) logged while training.
+
+    Every ``interval`` iterations the learner computes SND on the states of the iteration's
+    first minibatch (at most ``max_states`` of them), with the policies that sampled it, and
+    the result holds ``diversity/snd`` and the per-pair matrix ``diversity/matrix``. Only
+    joint policies (hetgppo, ippo) have it.
+    """
+
+    SECTION: ClassVar[str] = "diversity"
+    #: Key under ``learner_config_dict`` (only when on).
+    LEARNER_KEY: ClassVar[str] = "diversity"
+
+    interval: int = setting(0, integer(0), "our choice: 0 = off (SND costs a forward of "
+                            "every policy at every agent's place)")
+    max_states: int = setting(256, integer(1), "our choice: enough for a stable mean")
+
+    @classmethod
+    def from_learner_config(cls, config: Any) -> DiversitySettings:
+        """The settings a built config carries (off when it carries none)."""
+        lcd = (config["learner_config_dict"] if isinstance(config, Mapping)
+               else config.learner_config_dict)
+        return cls(**(lcd or {}).get(cls.LEARNER_KEY, {}))
+
+
+@dataclass(frozen=True)
 class RunnerSettings(Section):
     """Sampling and resources (RLlib's names)."""
 
@@ -543,7 +570,7 @@ class RunSettings:
         scenario: The VMAS scenario.
         variant: A policy ("hetgppo", "ippo") or a CoHet variant ("cohet_team",
             "cohet_self") on top of ``policy.name``.
-        environment, policy, intrinsic, runner, fault_tolerance, ppo: The sections
+        environment, policy, intrinsic, runner, fault_tolerance, ppo, diversity: The sections
             (``intrinsic`` is ``None`` without an intrinsic reward).
     """
 
@@ -555,12 +582,13 @@ class RunSettings:
     runner: RunnerSettings
     fault_tolerance: FaultToleranceSettings
     ppo: PPOSettings
+    diversity: DiversitySettings = field(default_factory=DiversitySettings)
 
     #: Section classes by the keyword :meth:`create` takes them under.
     SECTIONS: ClassVar[dict[str, type[Section]]] = {
         "environment": EnvSettings, "policy": PolicySettings, "intrinsic": IntrinsicSettings,
         "runner": RunnerSettings, "fault_tolerance": FaultToleranceSettings,
-        "ppo": PPOSettings,
+        "ppo": PPOSettings, "diversity": DiversitySettings,
     }
 
     @classmethod
@@ -604,6 +632,7 @@ class RunSettings:
             runner=RunnerSettings.from_mapping(given["runner"]),
             fault_tolerance=FaultToleranceSettings.from_mapping(given["fault_tolerance"]),
             ppo=PPOSettings.from_mapping(given["ppo"]),
+            diversity=DiversitySettings.from_mapping(given["diversity"]),
         )
 
     @classmethod

@@ -7,6 +7,7 @@ from ray.rllib.utils.annotations import override
 from ray.rllib.utils.minibatch_utils import MiniBatchCyclicIterator
 
 from rllib_cohet.learners.aligned_minibatch_iterator import AlignedMiniBatchIterator
+from rllib_cohet.learners.diversity_metrics import DiversityMetricsMixin
 from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.gradient_all_reduce import AllReduceGradientsMixin
 from rllib_cohet.learners.shared_parameters import SharedParametersMixin
@@ -15,7 +16,7 @@ from rllib_cohet.threads import pin_torch_threads
 
 
 class AlignedPPOTorchLearner(
-    AllReduceGradientsMixin, SharedParametersMixin, FastPPOTorchLearner
+    AllReduceGradientsMixin, DiversityMetricsMixin, SharedParametersMixin, FastPPOTorchLearner
 ):
     """``PPOTorchLearner`` with :class:`AlignedMiniBatchIterator` minibatches (and the cheaper
     optimizer step of :class:`FastPPOTorchLearner`).
@@ -26,7 +27,9 @@ class AlignedPPOTorchLearner(
     :class:`~rllib_cohet.learners.gradient_all_reduce.AllReduceGradientsMixin` (DDP wrappers
     would miss the joint forward's calls into other agents' networks). With parameter
     sharing, :class:`~rllib_cohet.learners.shared_parameters.SharedParametersMixin` weights
-    the shared agents' losses and ties their parameters after each update.
+    the shared agents' losses and ties their parameters after each update;
+    :class:`~rllib_cohet.learners.diversity_metrics.DiversityMetricsMixin` logs SND every
+    ``diversity.interval`` updates.
     """
 
     @override(PPOTorchLearner)
