@@ -1,6 +1,6 @@
 """One HetGPPO learner update on a fixed batch, as learner ``rank`` of ``world`` (a process).
 
-``python tests/data_parallel_step.py RANK WORLD PORT OUT``: with ``WORLD`` = 2 two such
+``python tests/data_parallel_step.py RANK WORLD PORT OUT [SHARING]``: with ``WORLD`` = 2 two such
 processes form a gloo group and each takes its half of the rows (rows ``rank * R ..``); with
 ``WORLD`` = 1 the one learner takes all ``2 R`` rows as one minibatch. Every process writes
 its parameters after the step and the gradients it stepped with to ``OUT`` (``.npz``). Used by tests/test_data_parallel.py.
@@ -21,7 +21,7 @@ R = 24  # rows per learner
 N_AGENTS = 3
 
 
-def main(rank: int, world: int, port: int, out: str) -> None:
+def main(rank: int, world: int, port: int, out: str, sharing: str = "none") -> None:
     torch.set_num_threads(1)
     from ray.rllib.core.columns import Columns
     from ray.rllib.evaluation.postprocessing import Postprocessing
@@ -36,6 +36,7 @@ def main(rank: int, world: int, port: int, out: str) -> None:
     env_config = {"scenario_kwargs": {"n_agents": N_AGENTS}}
     config = build_ppo_config(
         "navigation", **env_config, num_learners=world if world > 1 else 0, seed=7,
+        sharing=sharing,
         **{"train_batch_size_per_learner": R * (3 - world), "num_epochs": 1,
                   "minibatch_size": R * (3 - world), "shuffle_batch_per_epoch": False,
                   "grad_clip": 0.5})
@@ -78,4 +79,4 @@ def main(rank: int, world: int, port: int, out: str) -> None:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[4])
+    main(int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]), sys.argv[4], *sys.argv[5:6])

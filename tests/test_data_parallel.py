@@ -25,15 +25,17 @@ def _port() -> int:
         return s.getsockname()[1]
 
 
-def test_two_learners_take_one_learners_step_on_the_union_of_their_rows(tmp_path):
-    """Shuffling off, one minibatch each: 2 x 24 rows vs one learner on all 48 rows."""
+@pytest.mark.parametrize("sharing", ["none", "all"])
+def test_two_learners_take_one_learners_step_on_the_union_of_their_rows(tmp_path, sharing):
+    """Shuffling off, one minibatch each: 2 x 24 rows vs one learner on all 48 rows (also
+    with every agent's parameters shared)."""
     port = _port()
     procs = [subprocess.Popen([sys.executable, str(STEP), str(r), "2", str(port),
-                               str(tmp_path / f"rank{r}.npz")], env=ENV,
+                               str(tmp_path / f"rank{r}.npz"), sharing], env=ENV,
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
              for r in range(2)]
-    ref = subprocess.run([sys.executable, str(STEP), "0", "1", "0", str(tmp_path / "one.npz")],
-                         env=ENV, capture_output=True, text=True, timeout=600)
+    ref = subprocess.run([sys.executable, str(STEP), "0", "1", "0", str(tmp_path / "one.npz"),
+                          sharing], env=ENV, capture_output=True, text=True, timeout=600)
     assert ref.returncode == 0, ref.stderr[-3000:]
     for p in procs:
         out, _ = p.communicate(timeout=600)
@@ -45,6 +47,11 @@ def test_two_learners_take_one_learners_step_on_the_union_of_their_rows(tmp_path
     diff = {k: float(np.abs(r0[k] - one[k]).max()) for k in keys}
     assert max(np.abs(r0[k] - r1[k]).max() for k in keys) == 0  # the learners stay in sync
     assert max(diff.values()) < 1e-5, sorted(diff.items(), key=lambda kv: -kv[1])[:3]
+    if sharing == "all":  # every agent is agent_0's network, on every learner
+        for k in keys:
+            if k.startswith("agent_") and not k.startswith("agent_0/"):
+                assert np.array_equal(r0[k], r0["agent_0/" + k.partition("/")[2]]), k
+        assert not any(k.startswith("grad:agent_1") for k in keys)  # only owners step
     print(f"2 learners vs 1 on the union: max |param diff| "
           f"{max(v for k, v in diff.items() if not k.startswith('grad:')):.1e}, max |grad "
           f"diff| {max(v for k, v in diff.items() if k.startswith('grad:')):.1e}")

@@ -129,3 +129,31 @@ def test_bad_share_groups_in_the_module_raise(groups):
     module.agent_ids = list(AGENTS)
     with pytest.raises(ValueError, match="share_groups must be disjoint groups"):
         module._setup_sharing(groups)
+
+
+def test_shared_checkpoint_restores_and_exports_one_network_per_group(ray_session, tmp_path):
+    from ray.rllib.algorithms.algorithm import Algorithm
+
+    from rllib_cohet.export import export_agent
+
+    algo, learner, episodes = sampled_learner("hetgppo", groups={"g": ["agent_0", "agent_2"]})
+    _update(learner, episodes)
+    algo.env_runner_group.sync_weights(from_worker_or_learner_group=algo.learner_group)
+    trained = {aid: _params(learner, aid) for aid in AGENTS}
+    path = tmp_path / "checkpoint_000000"
+    algo.save_to_path(str(path))
+    algo.stop()
+    restored = Algorithm.from_checkpoint(str(path))
+    module = restored.learner_group._learner.module
+    assert module.owners == ["agent_0", "agent_1"] and module.loss_weights() == {
+        "agent_0": 0.5, "agent_2": 0.5}
+    for aid in AGENTS:
+        assert all(torch.equal(a, b) for a, b in
+                   zip(_params(restored.learner_group._learner, aid), trained[aid], strict=True))
+    restored.stop()
+    # One exported file per agent; the group's agents' files compute the same.
+    files = {aid: export_agent(path, aid, tmp_path / f"{aid}.pt").path for aid in AGENTS}
+    agents = {aid: torch.jit.load(str(f)) for aid, f in files.items()}
+    obs = torch.randn(5, learner.module.layout.size)
+    z = {aid: a.message(obs) for aid, a in agents.items()}
+    assert torch.equal(z["agent_0"], z["agent_2"]) and not torch.equal(z["agent_0"], z["agent_1"])
