@@ -173,10 +173,16 @@ def parse_shift(spec: str, facts: CheckpointFacts) -> list[Shift]:
 
 def checkpoint_facts(checkpoint: Path) -> CheckpointFacts:
     """The agents, scenario and communication of ``checkpoint``'s stored config (no Ray)."""
+    import logging
+
     from rllib_cohet.evaluate import stored_config
     from rllib_cohet.export import checkpoint_agents
 
-    config = stored_config(checkpoint)  # an AlgorithmConfig, or its to_dict()
+    logging.disable(logging.WARNING)  # unpickling imports RLlib: its deprecation notices
+    try:  # would precede the one line of a bad --shift
+        config = stored_config(checkpoint)  # an AlgorithmConfig, or its to_dict()
+    finally:
+        logging.disable(logging.NOTSET)
 
     def field(name: str) -> Any:
         return config.get(name) if isinstance(config, dict) else getattr(config, name, None)
