@@ -79,6 +79,12 @@ def _parser(prog: str) -> argparse.ArgumentParser:
     ev.add_argument("--name", action="append", default=[], help="the algorithm name of the "
                     "runs below each RUN, one per RUN (default: their variant)")
     ev.add_argument("-v", "--verbose", action="count", default=0, help=VERBOSE_HELP)
+    ev.add_argument("--shift", action="append", default=[], metavar="KEY=VALUE[,VALUE...]",
+                    help="evaluate under a shift, one row per value: obs_noise=<std>@<agent|all>, "
+                    "comm_radius=<r>, drop=<agent>, environment.scenario_kwargs.<key>=<value> "
+                    "(repeatable)")
+    ev.add_argument("--shift-csv", default="shift.csv", metavar="PATH",
+                    help="the CSV of the --shift rows (default ./shift.csv)")
 
     rend = sub.add_parser("render", help="one deterministic episode of a checkpoint as a GIF "
                           "or MP4")
@@ -109,6 +115,9 @@ def _parser(prog: str) -> argparse.ArgumentParser:
                       help="one line per variant (mean +- std over its seeds), not per run")
     plot.add_argument("--x", choices=("env_steps", "iteration"), default="env_steps",
                       help="x axis (default env_steps)")
+    plot.add_argument("--shift", action="store_true",
+                      help="RUNS are CSVs of `evaluate --shift`: return against the shifted "
+                      "value, one line per run")
     from rllib_cohet.evaluation.report import add_parser as add_report_parser
 
     add_report_parser(sub)
@@ -216,6 +225,9 @@ def _write_trial_results(grid) -> None:
 
 def _evaluate(args: argparse.Namespace, prog: str) -> int:
     if args.out is not None:
+        if args.shift:
+            raise ExperimentError("--shift writes its own CSV (--shift-csv); give it without "
+                                  "--out (marl-eval results)")
         return _evaluate_to_marl_eval(args)
     if args.episodes < 1:
         raise ExperimentError(f"--episodes must be >= 1, got {args.episodes}")
@@ -225,9 +237,22 @@ def _evaluate(args: argparse.Namespace, prog: str) -> int:
     from rllib_cohet.evaluate import evaluate, find_checkpoint
     from rllib_cohet.ray_start import ray_session
 
-    find_checkpoint(args.runs[0])  # a bad path is an error before Ray starts
+    checkpoint = find_checkpoint(args.runs[0])  # a bad path is an error before Ray starts
+    shifts = []
+    if args.shift:
+        from rllib_cohet.shift import checkpoint_facts, parse_shift
+
+        facts = checkpoint_facts(checkpoint)
+        shifts = [s for spec in args.shift for s in parse_shift(spec, facts)]
     with ray_session():
-        print(evaluate(args.runs[0], args.episodes).report(), flush=True)
+        if shifts:
+            from rllib_cohet.shift import evaluate_shift, report, write_csv
+
+            rows = evaluate_shift(checkpoint, shifts, args.episodes)
+            print(report(rows), flush=True)
+            print(f"wrote {write_csv(rows, args.shift_csv)}")
+        else:
+            print(evaluate(args.runs[0], args.episodes).report(), flush=True)
     return 0
 
 
@@ -288,6 +313,13 @@ def _export(args: argparse.Namespace, prog: str) -> int:
 
 
 def _plot(args: argparse.Namespace, prog: str) -> int:
+    if args.shift:
+        from rllib_cohet.plots import plot_shift
+        from rllib_cohet.shift import read_csv
+
+        for path in plot_shift([read_csv(p) for p in args.runs], args.out):
+            print(f"wrote {path}")
+        return 0
     from rllib_cohet.plots import plot_learning_curves
     from rllib_cohet.runs import ENV_STEPS, ITERATION, find_runs
 

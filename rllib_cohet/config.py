@@ -27,12 +27,19 @@ from rllib_cohet.envs.vmas_batch import VmasConfig, agent_ids
 from rllib_cohet.envs.vmas_env_runner import VmasEnvRunner
 from rllib_cohet.envs.vmas_multi_agent_env import VmasMultiAgentEnv
 from rllib_cohet.learners.cohet_learner import COHET_LEARNERS
+from rllib_cohet.learners.diversity_metrics import move_diversity_to_top
 from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.hetgppo_learner import HetGPPOLearner
 from rllib_cohet.rl_modules.dynamics_module import DYNAMICS_MODULE_ID, CoHetDynamicsModule
 from rllib_cohet.rl_modules.hetgppo_agent_module import HetGPPOAgentModule, IPPOAgentModule
 from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule, IPPOMultiRLModule
-from rllib_cohet.settings import INTRINSIC_VARIANTS, ExperimentError, HetGPPOSettings, RunSettings
+from rllib_cohet.settings import (
+    INTRINSIC_VARIANTS,
+    DiversitySettings,
+    ExperimentError,
+    HetGPPOSettings,
+    RunSettings,
+)
 
 
 @dataclass(frozen=True)
@@ -109,6 +116,10 @@ def build_ppo_config(
     info = probe_scenario(VmasConfig.from_dict(run.environment.env_config()))
     agents, layout = agent_ids(info.n_agents), dataclasses.asdict(info.layout)
     module_specs = _module_specs(run, parts, agents, layout)
+    multi_config: dict[str, Any] | None = {"agent_ids": list(agents)} if parts.joint else None
+    share_groups = _share_groups(run, parts, agents)
+    if share_groups:  # only then: an unshared run's config is as before
+        multi_config["share_groups"] = share_groups
     ppo, runner = run.ppo, run.runner
     learner_config = {
         **(run.intrinsic.learner_config() if run.intrinsic else {}),
@@ -116,6 +127,13 @@ def build_ppo_config(
         "rllib_cohet": {"variant": run.variant, "policy": run.policy.name,
                         "evaluation": dataclasses.asdict(run.evaluation)},
     }
+    if run.diversity.snd_interval > 0:  # only then: a run without it builds as before
+        if not parts.joint:
+            raise ExperimentError(
+                f"diversity.snd_interval needs a joint policy (policy.name one of "
+                f"{[n for n, p in POLICIES.items() if p.joint]}); {run.policy.name!r} has "
+                f"none: set diversity.snd_interval to 0")
+        learner_config[DiversitySettings.LEARNER_KEY] = dataclasses.asdict(run.diversity)
     total_batch = ppo.train_batch_size_per_learner * max(1, runner.num_learners)
     steps_per_runner = total_batch / max(1, runner.num_env_runners)
     fragment = max(1, math.ceil(steps_per_runner / runner.num_envs_per_env_runner))
@@ -133,7 +151,7 @@ def build_ppo_config(
         .multi_agent(policies=list(agents), policy_mapping_fn=_agent_is_module)
         .rl_module(rl_module_spec=MultiRLModuleSpec(
             multi_rl_module_class=parts.multi_module, rl_module_specs=module_specs,
-            model_config={"agent_ids": list(agents)} if parts.joint else None))
+            model_config=multi_config))
         .training(**ppo.training())
         .learners(num_learners=runner.num_learners,
                   num_gpus_per_learner=runner.num_gpus_per_learner,
@@ -147,6 +165,8 @@ def build_ppo_config(
     if runner.callbacks is not None:
         config.callbacks(import_callbacks(runner.callbacks)
                          if isinstance(runner.callbacks, str) else runner.callbacks)
+    if run.diversity.snd_interval > 0:
+        config.callbacks(on_train_result=move_diversity_to_top)
     return config
 
 
@@ -199,6 +219,19 @@ def _parts(run: RunSettings) -> PolicyParts:
                 f"unknown key policy.model_config.{key} for the {run.policy.name} "
                 f"module; {hint}")
     return parts
+
+
+def _share_groups(run: RunSettings, parts: PolicyParts, agents: list[str]) -> list[list[str]]:
+    """``policy.sharing``/``policy.groups`` as groups of agent ids ([]: no sharing)."""
+    policy = run.policy
+    if policy.sharing == "none" and not policy.groups:
+        return []
+    if not parts.joint:
+        joint = [name for name, p in POLICIES.items() if p.joint]
+        raise ExperimentError(
+            f"policy.sharing/policy.groups need a joint policy (policy.name one of {joint}); "
+            f"{policy.name!r} has none: remove them")
+    return policy.share_groups(list(agents))
 
 
 def _module_specs(run: RunSettings, parts: PolicyParts, agents: list[str],

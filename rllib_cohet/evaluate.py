@@ -21,10 +21,10 @@ from __future__ import annotations
 
 import json
 import pickle
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -46,11 +46,14 @@ class Evaluation:
         checkpoint: The checkpoint folder evaluated.
         scenario: The scenario it was trained (and evaluated) on.
         agent_returns: ``{agent_id: [return of episode 0, ...]}``.
+        snd: System Neural Diversity on the episodes' states (:func:`team_snd`; ``nan``
+            for a module without the joint HetGPPO forward).
     """
 
     checkpoint: Path
     scenario: str
     agent_returns: dict[str, list[float]]
+    snd: float = float("nan")
 
     @property
     def team_returns(self) -> np.ndarray:
@@ -68,6 +71,7 @@ class Evaluation:
             f"scenario {self.scenario}, {n_eps} episodes, deterministic (explore=False)",
         ]
         lines += [f"  {name:<12s} return {r.mean():10.4f} +- {r.std():.4f}" for name, r in rows]
+        lines.append(f"  SND (System Neural Diversity) {self.snd:.4f}")
         return "\n".join(lines)
 
 
@@ -106,13 +110,24 @@ def evaluate(checkpoint: str | Path, episodes: int = 10) -> Evaluation:
         returns = {
             aid: [float(ep.agent_episodes[aid].get_return()) for ep in done] for aid in agent_ids
         }
-        return Evaluation(path, algo.config.env_config.get("scenario", "?"), returns)
+        snd, _ = team_snd(runner.module, done)
+        return Evaluation(path, algo.config.env_config.get("scenario", "?"), returns, snd)
     finally:
         algo.stop()
 
 
+def stored_config(path: Path) -> Any:
+    """The config a checkpoint was built with (its constructor arguments, the file
+    ``from_checkpoint`` reads; imports RLlib, does not start Ray)."""
+    from ray.rllib.algorithms.algorithm import Algorithm
+
+    with open(path / Algorithm.CLASS_AND_CTOR_ARGS_FILE_NAME, "rb") as f:
+        args, kwargs = pickle.load(f)["ctor_args_and_kwargs"]
+    return kwargs.get("config", args[0] if args else None)
+
+
 def restore_for_rollouts(path: Path, num_envs: int | None = None,
-                         env_config: dict | None = None) -> Algorithm:
+                         env_config: Callable[[dict], dict] | None = None) -> Algorithm:
     """``Algorithm.from_checkpoint`` with the stored config changed to ``num_env_runners=0``.
 
     A run trained with remote EnvRunners has a local EnvRunner without an env; evaluating
@@ -123,14 +138,13 @@ def restore_for_rollouts(path: Path, num_envs: int | None = None,
     Args:
         path: The checkpoint folder.
         num_envs: Sub-envs of the local runner (default: as trained).
-        env_config: Replaces the stored ``env_config`` (e.g. the evaluation seed).
+        env_config: Maps the stored ``env_config`` to the one to evaluate on (default: as
+            trained; ``rllib evaluate --shift`` changes scenario kwargs).
     """
     from ray.rllib.algorithms.algorithm import Algorithm
     from ray.rllib.algorithms.algorithm_config import AlgorithmConfig
 
-    with open(path / Algorithm.CLASS_AND_CTOR_ARGS_FILE_NAME, "rb") as f:
-        args, kwargs = pickle.load(f)["ctor_args_and_kwargs"]
-    config = kwargs.get("config", args[0] if args else None)
+    config = stored_config(path)
     runners = {"num_env_runners": 0}
     if num_envs is not None:  # no train batch is sampled: no fragment length to match
         runners.update(num_envs_per_env_runner=num_envs, rollout_fragment_length="auto")
@@ -138,14 +152,15 @@ def restore_for_rollouts(path: Path, num_envs: int | None = None,
         config = config.copy(copy_frozen=False).env_runners(**runners)
         config.evaluation_interval = None
         if env_config is not None:
-            config.environment(env_config=env_config)
+            config.environment(env_config=env_config(dict(config.env_config)))
         cpu = on_this_machine(config.to_dict())
         if cpu:
             config.environment(env_config=cpu["env_config"]).learners(
                 num_gpus_per_learner=0).env_runners(num_gpus_per_env_runner=0)
     elif isinstance(config, dict):
-        config = {**config, **runners, "evaluation_interval": None,
-                  **({"env_config": env_config} if env_config is not None else {})}
+        config = {**config, **runners, "evaluation_interval": None}
+        if env_config is not None:
+            config["env_config"] = env_config(dict(config.get("env_config") or {}))
         config = {**config, **on_this_machine(config)}
     else:
         return Algorithm.from_checkpoint(str(path))
@@ -296,7 +311,8 @@ def absolute_returns(checkpoint: Path, episodes: int, env_config: dict,
     """
     from rllib_cohet.envs.vmas_env_runner import EPISODE_RETURNS
 
-    algo = restore_for_rollouts(checkpoint, num_envs=episodes, env_config=env_config)
+    algo = restore_for_rollouts(checkpoint, num_envs=episodes,
+                                env_config=lambda _stored: env_config)
     try:
         runner = algo.env_runner
         runner.sample(num_episodes=episodes, explore=not deterministic)
@@ -410,3 +426,35 @@ def summary(result: RunResults) -> str:
     return (f"{b.env}/{b.task}/{b.algorithm}/{b.seed_key}: {len(b.steps)} evaluation(s); "
             f"absolute metric (best, {result.best_checkpoint.name}) return {stats(b)}; "
             f"final ({result.final_checkpoint.name}) {stats(result.final)}")
+
+
+def team_snd(module: Any, episodes: list, max_states: int = 512) -> tuple[float, list]:
+    """SND of a HetGPPO/IPPO team on the states of ``episodes`` (``nan`` for other modules).
+
+    The states are the episodes' observations (every agent's, aligned by timestep), at
+    most ``max_states`` of them evenly spaced; the samples follow the swap rule of
+    :func:`rllib_cohet.diversity.hetgppo_action_samples`.
+
+    Returns:
+        ``(SND, per-pair matrix as nested lists)``.
+    """
+    import torch
+
+    from rllib_cohet.diversity import hetgppo_action_samples, snd_matrix
+    from rllib_cohet.rl_modules.hetgppo_multi_rl_module import HetGPPOMultiRLModule
+
+    if not isinstance(module, HetGPPOMultiRLModule) or not episodes:
+        return float("nan"), []
+    ids = module.agent_ids
+    obs = np.concatenate([
+        np.stack([np.asarray(ep.agent_episodes[aid].get_observations())[:-1] for aid in ids],
+                 axis=1) for ep in episodes])
+    if len(obs) > max_states:
+        obs = obs[np.linspace(0, len(obs) - 1, max_states).astype(int)]
+    device = next(module[ids[0]].parameters()).device
+    with torch.no_grad():
+        x = torch.as_tensor(obs, dtype=torch.float32, device=device)
+        matrix = snd_matrix(*hetgppo_action_samples(module, x))
+    n = len(ids)
+    snd = float(matrix[torch.triu_indices(n, n, 1).unbind(0)].mean()) if n > 1 else 0.0
+    return snd, matrix.cpu().tolist()

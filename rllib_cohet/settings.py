@@ -10,6 +10,7 @@ YAML section           class                        what it holds
 ``fault_tolerance:``   :class:`FaultToleranceSettings`  restarting crashed EnvRunners, lost trials
 ``evaluation:``        :class:`EvaluationSettings`  held-out evaluation, the absolute metric
 ``config:``            :class:`PPOSettings`         PPO's own keys, RLlib's names
+``diversity:``         :class:`DiversitySettings`   SND logged during training
 =====================  ===========================  ===========================================
 
 HetGPPO's network options, ``policy.model_config`` of the hetgppo and ippo policies, are
@@ -322,9 +323,20 @@ DEFAULT_COMM_RADIUS: dict[str, float] = {"joint_passage": 0.6}
 COMM_RADIUS = 0.45
 
 
+#: ``policy.sharing``: each agent its own parameters, or one network for all agents.
+SHARING: tuple[str, ...] = ("none", "all")
+GROUPS = Spec(
+    "a mapping {group name: [agent ids]}",
+    lambda v: isinstance(v, dict) and all(
+        isinstance(k, str) and isinstance(m, list) and m and all(
+            isinstance(a, str) and a for a in m) for k, m in v.items()))
+
+
 @dataclass(frozen=True)
 class PolicySettings(Section):
-    """The policy network every agent runs (its own parameters: one module per agent).
+    """The policy network every agent runs (one module per agent; by default its own
+    parameters, or, with ``sharing``/``groups``, its group's: see
+    :class:`~rllib_cohet.rl_modules.HetGPPOMultiRLModule`).
 
     ``model_config`` keys belong to the chosen module: HetGPPO's network (policies
     :data:`HETGPPO_POLICIES`) takes :class:`HetGPPOSettings`, checked here with the rest;
@@ -343,6 +355,48 @@ class PolicySettings(Section):
         "also CoHet's neighbourhood radius")
     model_config: dict[str, Any] = setting(
         dict, MAPPING, "the module's own defaults", factory=True)
+    sharing: str = setting(
+        "none", choice(*SHARING),
+        "our choice: 'none' (HetGPPO: each agent its own parameters); 'all': one network "
+        "for every agent (HomGPPO, the HetGPPO paper's baseline)")
+    groups: dict[str, list[str]] = setting(
+        dict, GROUPS,
+        "our choice: none; {group: [agent ids]} shares parameters within each group "
+        "(sharing by type), the other agents keep their own", factory=True)
+
+    def __post_init__(self) -> None:
+        if self.groups and self.sharing != "none":
+            raise ExperimentError(
+                f"policy.groups is sharing by group; with policy.sharing {self.sharing!r} "
+                f"remove one of them (valid: sharing {list(SHARING)}, or groups)")
+        seen: dict[str, str] = {}
+        for name, members in self.groups.items():
+            for aid in members:
+                if aid in seen:
+                    raise ExperimentError(
+                        f"policy.groups: agent {aid!r} is in two groups ({seen[aid]!r} and "
+                        f"{name!r}); put every agent in at most one group")
+                seen[aid] = name
+
+    def share_groups(self, agents: list[str]) -> list[list[str]]:
+        """The agents that share parameters, groups of 2 or more in ``agents`` order.
+
+        Raises:
+            ExperimentError: A group names an agent ``agents`` does not have.
+        """
+        if self.sharing == "all":
+            return [list(agents)] if len(agents) > 1 else []
+        out = []
+        for name, members in self.groups.items():
+            unknown = [aid for aid in members if aid not in agents]
+            if unknown:
+                raise ExperimentError(
+                    f"policy.groups.{name} names {unknown}, not agents of this scenario; "
+                    f"valid agent ids: {list(agents)}")
+            group = [aid for aid in agents if aid in members]
+            if len(group) > 1:
+                out.append(group)
+        return out
 
     def radius(self, scenario: str) -> float:
         """The communication radius for ``scenario`` (the given one, else our default)."""
@@ -471,6 +525,33 @@ class IntrinsicSettings(Section):
     def learner_config(self) -> dict[str, Any]:
         """The ``learner_config_dict`` entry (every field)."""
         return {self.LEARNER_KEY: dataclasses.asdict(self)}
+
+
+@dataclass(frozen=True)
+class DiversitySettings(Section):
+    """System Neural Diversity (SND, :mod:`rllib_cohet.diversity`) logged while training.
+
+    Every ``snd_interval`` iterations the learner computes SND on the states of the
+    iteration's first minibatch (at most ``snd_states`` of them), with the policies that
+    sampled it, and the result holds ``diversity/snd`` and the per-pair matrix
+    ``diversity/matrix``. Only joint policies (hetgppo, ippo) have it.
+    """
+
+    SECTION: ClassVar[str] = "diversity"
+    #: Key under ``learner_config_dict`` (only when on).
+    LEARNER_KEY: ClassVar[str] = "diversity"
+
+    # snd_*: flat keyword names are unique across sections (evaluation has an ``interval``).
+    snd_interval: int = setting(0, integer(0), "our choice: 0 = off (SND costs a forward of "
+                                "every policy at every agent's place)")
+    snd_states: int = setting(256, integer(1), "our choice: enough for a stable mean")
+
+    @classmethod
+    def from_learner_config(cls, config: Any) -> DiversitySettings:
+        """The settings a built config carries (off when it carries none)."""
+        lcd = (config["learner_config_dict"] if isinstance(config, Mapping)
+               else config.learner_config_dict)
+        return cls(**(lcd or {}).get(cls.LEARNER_KEY, {}))
 
 
 @dataclass(frozen=True)
@@ -652,8 +733,8 @@ class RunSettings:
         scenario: The VMAS scenario.
         variant: A policy ("hetgppo", "ippo") or a CoHet variant ("cohet_team",
             "cohet_self") on top of ``policy.name``.
-        environment, policy, intrinsic, runner, fault_tolerance, ppo, evaluation: The
-            sections (``intrinsic`` is ``None`` without an intrinsic reward).
+        environment, policy, intrinsic, runner, fault_tolerance, ppo, evaluation, diversity:
+            The sections (``intrinsic`` is ``None`` without an intrinsic reward).
         network: ``policy.model_config`` checked as HetGPPO's network options (``None``:
             the policy is not one of :data:`HETGPPO_POLICIES`).
     """
@@ -668,12 +749,13 @@ class RunSettings:
     ppo: PPOSettings
     network: HetGPPOSettings | None = None
     evaluation: EvaluationSettings = field(default_factory=EvaluationSettings)
+    diversity: DiversitySettings = field(default_factory=DiversitySettings)
 
     #: Section classes by the keyword :meth:`create` takes them under.
     SECTIONS: ClassVar[dict[str, type[Section]]] = {
         "environment": EnvSettings, "policy": PolicySettings, "intrinsic": IntrinsicSettings,
         "runner": RunnerSettings, "fault_tolerance": FaultToleranceSettings,
-        "ppo": PPOSettings, "evaluation": EvaluationSettings,
+        "ppo": PPOSettings, "evaluation": EvaluationSettings, "diversity": DiversitySettings,
     }
 
     @classmethod
@@ -720,6 +802,7 @@ class RunSettings:
             fault_tolerance=FaultToleranceSettings.from_mapping(given["fault_tolerance"]),
             ppo=PPOSettings.from_mapping(given["ppo"]), network=network,
             evaluation=EvaluationSettings.from_mapping(given["evaluation"]),
+            diversity=DiversitySettings.from_mapping(given["diversity"]),
         )
 
     @classmethod

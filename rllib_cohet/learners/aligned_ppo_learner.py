@@ -7,12 +7,16 @@ from ray.rllib.utils.annotations import override
 from ray.rllib.utils.minibatch_utils import MiniBatchCyclicIterator
 
 from rllib_cohet.learners.aligned_minibatch_iterator import AlignedMiniBatchIterator
+from rllib_cohet.learners.diversity_metrics import DiversityMetricsMixin
 from rllib_cohet.learners.fast_torch_learner import FastPPOTorchLearner
 from rllib_cohet.learners.gradient_all_reduce import AllReduceGradientsMixin
+from rllib_cohet.learners.shared_parameters import SharedParametersMixin
 from rllib_cohet.rllib_compat import cyclic_iterator_args
 
 
-class AlignedPPOTorchLearner(AllReduceGradientsMixin, FastPPOTorchLearner):
+class AlignedPPOTorchLearner(
+    AllReduceGradientsMixin, DiversityMetricsMixin, SharedParametersMixin, FastPPOTorchLearner
+):
     """``PPOTorchLearner`` with :class:`AlignedMiniBatchIterator` minibatches (and the cheaper
     optimizer step of :class:`FastPPOTorchLearner`).
 
@@ -20,7 +24,11 @@ class AlignedPPOTorchLearner(AllReduceGradientsMixin, FastPPOTorchLearner):
     minibatch rows of all agents must be the same sub-env at the same timestep. With
     ``num_learners >= 2`` the gradients are averaged by
     :class:`~rllib_cohet.learners.gradient_all_reduce.AllReduceGradientsMixin` (DDP wrappers
-    would miss the joint forward's calls into other agents' networks).
+    would miss the joint forward's calls into other agents' networks). With parameter
+    sharing, :class:`~rllib_cohet.learners.shared_parameters.SharedParametersMixin` weights
+    the shared agents' losses and ties their parameters after each update;
+    :class:`~rllib_cohet.learners.diversity_metrics.DiversityMetricsMixin` logs SND every
+    ``diversity.snd_interval`` updates.
     """
 
     @override(PPOTorchLearner)

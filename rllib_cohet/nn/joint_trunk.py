@@ -58,6 +58,7 @@ def joint_trunk(
     *,
     node_velocity: bool,
     comm_radius: float | None,
+    index: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """``h``, ``[B, n, S] -> [B, n, H]``: Eq. 1 for every agent of every row.
 
@@ -68,8 +69,11 @@ def joint_trunk(
         obs: ``[B, n, S]`` every agent's observation, rows aligned.
         node_velocity: Whether x_i keeps the own velocity.
         comm_radius: The communication radius of Eq. 1's neighbourhoods.
+        index: Parameter sharing: ``trunks`` are the slots of a parameter bank and agent
+            ``k`` runs ``trunks[index[k]]`` (:meth:`StackedMLP.from_mlps`); ``None``: agent
+            ``k`` runs ``trunks[k]``.
     """
-    omega = StackedMLP.from_mlps([t.omega for t in trunks])
+    omega = StackedMLP.from_mlps([t.omega for t in trunks], index=index)
     x = layout.features(obs, keep_velocity=node_velocity)
     phi = [t.phi for t in trunks]
     return conv(
@@ -77,6 +81,6 @@ def joint_trunk(
         layout.position(obs),
         layout.velocity(obs),
         comm_radius,
-        psi=StackedMLP.from_mlps([t.psi for t in trunks]),
-        phi=None if phi[0] is None else StackedMLP.from_mlps(phi),
+        psi=StackedMLP.from_mlps([t.psi for t in trunks], index=index),
+        phi=None if phi[0] is None else StackedMLP.from_mlps(phi, index=index),
     )

@@ -8,6 +8,17 @@ each agent's own RLModule), and the graph of all sub-envs is one PyG message-pas
 the whole graph to keep one node. Gradients of agent i's loss reach agent j's encoder
 through z_j (differentiable communication).
 
+**Parameter sharing** (``policy.sharing: all``, HomGPPO; ``policy.groups``: by type):
+``model_config["share_groups"]`` lists groups of agents that share one set of parameters.
+Every agent keeps its own RLModule (its own batch, loss, metrics and checkpoint entry), but
+the joint forward runs every agent of a group on the parameters of the group's first agent,
+its *owner*: the owners' MLPs are the slots of the stacked parameter bank and an index maps
+agent -> slot (:meth:`StackedMLP.from_mlps` with ``index``), so the forward stays batched
+and each owner's gradient is the sum of its group's. The other agents' parameters get no
+gradient; :meth:`tie_shared_parameters` copies the owners' values into them (at setup and
+after every update), so each agent's module alone (export, SND, decentralised execution)
+is the group's network. Without groups none of this runs: the forward is the unshared one.
+
 RLlib's base MultiRLModule calls each sub-module on its own; this class overrides
 ``_forward_inference``, ``_forward_exploration`` and ``_forward_train`` with the joint
 forward. Every agent's batch must be present and row-aligned (row r of every agent: the same
@@ -17,6 +28,7 @@ sub-env at the same timestep), which the batched EnvRunner and
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import torch
@@ -59,6 +71,77 @@ class HetGPPOMultiRLModule(MultiRLModule):
             )
         ((self.layout, self.comm_radius, self.node_velocity, edge_distance),) = shared
         self.conv = self.make_conv(edge_distance)
+        self._setup_sharing(list((self.model_config or {}).get("share_groups") or ()))
+
+    def _setup_sharing(self, groups: list[list[str]]) -> None:
+        """The owners (slots) and the agent -> slot index of ``share_groups``."""
+        owner = {aid: aid for aid in self.agent_ids}
+        for group in groups:
+            bad = [aid for aid in group if aid not in owner or owner[aid] != aid]
+            if bad or len(set(group)) != len(group) or len(group) < 2:
+                raise ValueError(
+                    f"share_groups must be disjoint groups of 2 or more of {self.agent_ids}; "
+                    f"got {groups}")
+            for aid in group:
+                owner[aid] = group[0]
+        #: Agent id -> the agent whose parameters it runs (itself when unshared).
+        self.owner = owner
+        #: The slots of the parameter bank: the agents that own parameters, in agent order.
+        self.owners = [aid for aid in self.agent_ids if owner[aid] == aid]
+        self._slot_index = (torch.tensor([self.owners.index(owner[aid])
+                                          for aid in self.agent_ids]) if groups else None)
+        self._slot_index_on: dict[torch.device, torch.Tensor] = {}
+        self.tie_shared_parameters()
+
+    @property
+    def shares_parameters(self) -> bool:
+        """Whether some agents share parameters (``share_groups`` given)."""
+        return self._slot_index is not None
+
+    def _slot_agents(self) -> list[str]:
+        """The agents whose networks fill the stack's slots: every agent, or (sharing) each
+        group's owner."""
+        return list(self.agent_ids if self._slot_index is None else self.owners)
+
+    def _slots_on(self, device: torch.device) -> torch.Tensor | None:
+        """The agent -> slot index on ``device`` (``None``: every agent its own slot)."""
+        if self._slot_index is None:
+            return None
+        index = self._slot_index_on.get(device)
+        if index is None:
+            index = self._slot_index_on[device] = self._slot_index.to(device)
+        return index
+
+    def stacked(self, network: Callable[[Any], torch.nn.Module]) -> StackedMLP:
+        """``network(agent module)`` of every agent, stacked in agent order (shared: each
+        agent runs its owner's, gathered from the owners' stack)."""
+        mlps = [network(self[aid]) for aid in self._slot_agents()]
+        return StackedMLP.from_mlps(mlps, index=self._slots_on(next(mlps[0].parameters()).device))
+
+    def loss_weights(self) -> dict[str, float]:
+        """Agent id -> the weight of its loss: ``1 / |group|`` for shared agents, so an
+        owner's gradient is that of the mean loss over all its group's rows (one module fed
+        every agent's rows); unshared agents are absent (weight 1)."""
+        size: dict[str, int] = {}
+        for aid in self.agent_ids:
+            size[self.owner[aid]] = size.get(self.owner[aid], 0) + 1
+        return {aid: 1.0 / size[self.owner[aid]] for aid in self.agent_ids
+                if size[self.owner[aid]] > 1}
+
+    def tie_shared_parameters(self) -> None:
+        """Copies every owner's parameters into the other agents of its group (no-op
+        without sharing)."""
+        if self._slot_index is None:
+            return
+        dst, src = [], []
+        for aid in self.agent_ids:
+            if self.owner[aid] != aid:
+                mine = list(self[aid].parameters())
+                theirs = list(self[self.owner[aid]].parameters())
+                dst += mine
+                src += theirs
+        with torch.no_grad():
+            torch._foreach_copy_(dst, src)
 
     def make_conv(self, edge_distance: bool) -> torch.nn.Module:
         """The aggregation of Eq. 1 (the fair IPPO's subclass returns one without messages)."""
@@ -73,9 +156,10 @@ class HetGPPOMultiRLModule(MultiRLModule):
 
     def _trunk_output(self, obs: torch.Tensor, part: str) -> torch.Tensor:
         """``[B, n, S] -> [B, n, H]``: Eq. 1 on every agent's ``part`` ("policy"/"value") trunk."""
-        trunks = [self[aid].trunk(part) for aid in self.agent_ids]
+        trunks = [self[aid].trunk(part) for aid in self._slot_agents()]
         return joint_trunk(trunks, self.conv, self.layout, obs,
-                           node_velocity=self.node_velocity, comm_radius=self.comm_radius)
+                           node_velocity=self.node_velocity, comm_radius=self.comm_radius,
+                           index=self._slots_on(next(trunks[0].omega.parameters()).device))
 
     @property
     def separate_critic(self) -> bool:
@@ -100,7 +184,7 @@ class HetGPPOMultiRLModule(MultiRLModule):
         """Action distribution inputs per agent (and the value's h_i as ``EMBEDDINGS``)."""
         obs = self._stack(batch)
         h = self._trunk_output(obs, "policy")
-        pi = StackedMLP.from_mlps([self[aid].pi for aid in self.agent_ids])
+        pi = self.stacked(lambda m: m.pi)
         # Per-agent columns by one unbind (its backward stacks the agents' gradients; indexing
         # each agent's column instead allocates and fills a zero [B, n, D] tensor per agent).
         dist_inputs = pi(h).unbind(1)  # Omega_i(h_i)
