@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from rllib_cohet.experiment import ExperimentError
+from rllib_cohet.settings import ExperimentError
 
 #: The shift keys besides ``environment.scenario_kwargs.<key>``.
 SHIFT_KEYS: tuple[str, ...] = ("obs_noise", "comm_radius", "drop")
