@@ -186,7 +186,7 @@ def _train(args: argparse.Namespace, prog: str) -> int:
             resume=args.resume,
             verbose=args.verbose,
         )
-        if exp.settings.evaluation.write_json:
+        if exp.settings.evaluation.write_json or args.resume:
             _write_trial_results(grid)
     for result in grid:
         state = "ERROR" if result.error else "done"
@@ -201,7 +201,12 @@ def _train(args: argparse.Namespace, prog: str) -> int:
 
 
 def _write_trial_results(grid) -> None:
-    """``evaluation.write_json``: each finished trial's marl-eval file in its folder."""
+    """``evaluation.write_json``: each finished trial's marl-eval file in its folder.
+
+    Read from each trial's own settings (its ``params.json``), so a ``--resume`` (which runs
+    with the settings the trial was started with) writes it too.
+    """
+    import json
     from pathlib import Path
 
     from rllib_cohet.evaluate import TRIAL_RESULTS_FILE, read_trial_evaluations, write_results
@@ -209,6 +214,10 @@ def _write_trial_results(grid) -> None:
     for result in grid:
         if not result.error:
             trial = Path(result.path)
+            params = json.loads((trial / "params.json").read_text())
+            stored = ((params.get("learner_config_dict") or {}).get("rllib_cohet") or {})
+            if not (stored.get("evaluation") or {}).get("write_json"):
+                continue
             out = trial / TRIAL_RESULTS_FILE
             write_results([read_trial_evaluations(trial)], out)
             print(f"wrote {out}", flush=True)

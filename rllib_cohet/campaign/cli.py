@@ -58,6 +58,13 @@ def _budget_flags(p: argparse.ArgumentParser) -> None:
 
 def _run_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--checkpoint-freq", type=int, default=5)
+    p.add_argument("--eval-interval", type=int, default=5, metavar="N",
+                   help="held-out evaluation of the Table-1 and Table-3 runs every N "
+                        "iterations (evaluation.interval; 0: off; default 5, about 4%% of "
+                        "a reference run); --checkpoint-freq must be a multiple of it")
+    p.add_argument("--eval-episodes", type=int, default=32, metavar="M",
+                   help="episodes per evaluation (evaluation.episodes, default 32; the "
+                        "absolute metric at the end: 10 x M)")
     p.add_argument("--jobs", type=int, default=1, help="runs at a time")
     p.add_argument("--cpus-per-job", type=int, default=1)
     p.add_argument("--time-limit", metavar="DURATION",
@@ -107,6 +114,14 @@ def _check(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
                 f"got {seeds}")
     if args.forget and not args.why:
         p.error("--forget needs --why \"...\" (the reason goes into the report)")
+    if args.eval_interval < 0:
+        p.error(f"--eval-interval must be >= 0 (0: off), got {args.eval_interval}")
+    if args.eval_episodes < 1:
+        p.error(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
+    if args.eval_interval and args.checkpoint_freq % args.eval_interval:
+        p.error(f"--checkpoint-freq {args.checkpoint_freq} is not a multiple of "
+                f"--eval-interval {args.eval_interval} (the absolute metric's best checkpoint "
+                "is picked among those saved at an evaluation)")
     if args.batch % args.envs:
         p.error(f"--batch {args.batch} is not a multiple of --envs {args.envs}")
     if args.time_limit is not None:
@@ -167,7 +182,7 @@ def run(options: CampaignOptions, actions: argparse.Namespace,
         from rllib_cohet.campaign.plan import plan
 
         jobs = plan(options)
-        failed = build_all(jobs)
+        failed = build_all(jobs, options)
         print(f"built {len(jobs) - len(failed)} of {len(jobs)} configs")
         return 1 if failed else 0
     if not actions.report_only:

@@ -42,3 +42,11 @@ SMOOTHING_EPISODES = 100
 #: Scenarios with a ``done`` condition (the goal reached) in VMAS: their episodes can end
 #: before ``max_steps``, so an iteration can finish more episodes than it has sub-envs.
 ENDS_EARLY = ("navigation", "reverse_transport", "joint_passage")
+#: Per-run marl-eval files in ``--docs`` (``<key>.json``: a copy of the trial's own).
+MARL_EVAL_RUNS = "marl_eval"
+#: The campaign's one marl-eval file in ``--docs`` (every Table-1 run with evaluations).
+MARL_EVAL_JSON = "marl_eval.json"
+#: The folder in ``--docs`` of the rliable section's figures and tables (``rllib report``).
+RLIABLE_DIR = "rliable"
+#: The probability-of-improvement pairs of the rliable section (the paper's claim).
+RLIABLE_PAIRS = (("cohet_team", "hetgppo"), ("cohet_self", "hetgppo"))

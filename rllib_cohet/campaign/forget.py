@@ -7,6 +7,7 @@ from collections.abc import Sequence
 
 from rllib_cohet.campaign.constants import SEARCH_CSV, TABLES
 from rllib_cohet.campaign.job import Job
+from rllib_cohet.campaign.marl_eval import run_file
 from rllib_cohet.campaign.options import CampaignOptions
 from rllib_cohet.campaign.plan import done_keys, plan
 from rllib_cohet.campaign.records import remove_rows
@@ -15,7 +16,8 @@ from rllib_cohet.settings import ExperimentError
 
 
 def _remove(job: Job, options: CampaignOptions) -> int:
-    """Removes ``job``'s rows, curve and Tune folder; returns the rows removed."""
+    """Removes ``job``'s rows, curve, marl-eval file and Tune folder; returns the rows
+    removed."""
     if job.kind == "search":
         cell = (job.scenario, job.variant, job.beta_mode, *job.betas)
         rows = remove_rows(options.docs / SEARCH_CSV, lambda r: (
@@ -23,6 +25,7 @@ def _remove(job: Job, options: CampaignOptions) -> int:
     else:
         rows = remove_rows(options.docs / TABLES[job.kind], lambda r: r["key"] == job.key)
         (options.docs / "curves" / f"{job.key}.csv").unlink(missing_ok=True)
+        run_file(options.docs, job.key).unlink(missing_ok=True)
     shutil.rmtree(job.storage(options.results), ignore_errors=True)
     return rows
 

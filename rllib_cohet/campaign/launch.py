@@ -16,9 +16,25 @@ from rllib_cohet.campaign.options import CampaignOptions
 from rllib_cohet.runs import ITERATION
 
 
+def evaluation_overrides(job: Job, options: CampaignOptions) -> tuple[str, ...]:
+    """The ``--set`` overrides that turn on a run's held-out evaluation (Table 1 and 3 runs
+    of at least ``--eval-interval`` iterations; none for a search or with interval 0).
+
+    Every evaluation's episodes and, at the end, the absolute metric of the best checkpoint
+    (10 x the episodes) go to the trial's ``marl_eval.json`` (``evaluation.write_json``); all
+    checkpoints are kept (``num_to_keep: null``), so the best one is still there at the end.
+    """
+    if job.kind == "search" or not 0 < options.eval_interval <= job.iterations:
+        return ()
+    return (f"evaluation.interval={options.eval_interval}",
+            f"evaluation.episodes={options.eval_episodes}", "evaluation.write_json=true",
+            "checkpoint_config.num_to_keep=null")
+
+
 def _sets(job: Job, options: CampaignOptions) -> list[str]:
     return [x for o in (*job.overrides, f"runner.seed={job.seed}",
-                        f"checkpoint_config.checkpoint_frequency={options.checkpoint_freq}")
+                        f"checkpoint_config.checkpoint_frequency={options.checkpoint_freq}",
+                        *evaluation_overrides(job, options))
             for x in ("--set", o)]
 
 
@@ -43,13 +59,14 @@ def command(job: Job, options: CampaignOptions, state: str) -> list[str]:
             *ray_flags, *_sets(job, options)]
 
 
-def build_all(jobs: list[Job]) -> list[str]:
+def build_all(jobs: list[Job], options: CampaignOptions) -> list[str]:
     """Builds every job's ``PPOConfig`` in-process (validation only); returns the failures."""
     from rllib_cohet.experiment import ExperimentError, build_config, load_experiment
 
     failed = []
     for job in jobs:
-        overrides = [*job.overrides, f"runner.seed={job.seed}"]
+        overrides = [*job.overrides, f"runner.seed={job.seed}",
+                     *evaluation_overrides(job, options)]
         if job.kind == "search":
             overrides += [f"intrinsic.beta={job.betas[0]:g}",
                           f"intrinsic.beta_mode={job.beta_mode}"]

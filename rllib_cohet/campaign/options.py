@@ -43,6 +43,8 @@ class CampaignOptions:
     table3_seeds: int = 2
     table3_agents: tuple[int, ...] = TABLE3_AGENTS
     checkpoint_freq: int = 5
+    eval_interval: int = 5
+    eval_episodes: int = 32
     jobs: int = 1
     cpus_per_job: int = 1
     time_limit: float | None = None
@@ -69,4 +71,5 @@ class CampaignOptions:
             self, results=results, docs=results / "docs", steps=self.batch,
             search_steps=self.batch, table3_steps=self.batch, seeds=1, table3_seeds=1,
             table3_agents=(2,), search_percent=self.search_percent[:1],
-            search_plain=self.search_plain[:1])
+            search_plain=self.search_plain[:1],
+            eval_interval=1 if self.eval_interval else 0)

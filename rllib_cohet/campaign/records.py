@@ -8,7 +8,9 @@ are not committed).
 - ``table1.csv`` / ``table3.csv``: :class:`RunRecord`, one row per run;
 - ``beta_search.csv``: :class:`SearchRecord`, one row per search trial;
 - ``curves/<key>.csv``: per training iteration, the run's env steps, returns, raw and added
-  r_int and dynamics loss (what Figures 3 and 4 are drawn from).
+  r_int and dynamics loss (what Figures 3 and 4 are drawn from);
+- ``marl_eval/<key>.json``: the run's held-out evaluations and absolute metric, where it
+  was trained with evaluation on (:mod:`rllib_cohet.campaign.marl_eval`).
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import numpy as np
 from rllib_cohet.campaign.constants import SEARCH_CSV, TABLES
 from rllib_cohet.campaign.git import git_commit
 from rllib_cohet.campaign.job import Job
+from rllib_cohet.campaign.marl_eval import keep_run_file
 from rllib_cohet.campaign.options import CampaignOptions
 from rllib_cohet.runs import (
     AGENT_RETURN,
@@ -234,4 +237,5 @@ def record(job: Job, options: CampaignOptions, wall_s: float,
     (run,) = runs
     append_records(options.docs / TABLES[job.kind], [_run_row(job, run, wall_s, commit)])
     write_curve(run, options.docs / "curves" / f"{job.key}.csv")
+    keep_run_file(job, run.path, options.docs)  # its held-out evaluations, if it has them
     return None

@@ -14,6 +14,10 @@ CoHet-minus-HetGPPO comparisons. A claim of the paper (the sign of a difference 
 1) is *reproduced*, *contradicted*, *not decidable at this budget* or *not comparable* (the
 added term dominates the reward; :mod:`rllib_cohet.campaign.verdicts`).
 
+The held-out evaluations (runs trained with ``--eval-interval``) go into one marl-eval file,
+``<docs>/marl_eval.json``, and an rliable section beside the paper-metric tables
+(:mod:`rllib_cohet.campaign.rliable_section`; figures in ``<docs>/rliable/``).
+
 :func:`write_report` joins one function per section of the page, in its order.
 """
 
@@ -55,6 +59,7 @@ from rllib_cohet.campaign.paper import (
 )
 from rllib_cohet.campaign.plan import chosen_beta, done_keys, finished_rows, plan
 from rllib_cohet.campaign.records import RunRecord, SearchRecord, read_curve, read_records
+from rllib_cohet.campaign.rliable_section import rliable_lines
 from rllib_cohet.campaign.schedule import format_duration, job_seconds
 from rllib_cohet.campaign.statistics import (
     holm_adjust,
@@ -569,7 +574,8 @@ def write_report(options: CampaignOptions) -> Path:
     options.docs.mkdir(parents=True, exist_ok=True)
     rec = _records(options)
     lines = [*_header(rec), *_budget_lines(rec.options), *_campaign_lines(rec),
-             *_table1(rec), *_metric(rec), *_differences(rec), *_table2(rec), *_figures(rec),
+             *_table1(rec), *_metric(rec), *_differences(rec), *_table2(rec),
+             *rliable_lines(options.docs, rec.t1, rec.rel), *_figures(rec),
              *_table3(rec), *_beta_search(rec), *_full_budget(),
              *_project_profile(options.results_md)]
     options.results_md.write_text("\n".join(lines) + "\n")

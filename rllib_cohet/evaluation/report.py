@@ -136,6 +136,18 @@ def report(results: Sequence[str | os.PathLike], out: str | os.PathLike,
     runs = load_runs(results)
     algorithms = sorted({r.algorithm for r in runs})
     parsed = [parse_pair(p, algorithms) for p in pairs]
+    return report_runs(runs, out, parsed, bounds, metric, reps, seed,
+                       [str(p) for p in results])
+
+
+def report_runs(runs: Sequence[EvalRun], out: Path, pairs: Sequence[tuple[str, str]],
+                bounds: str | os.PathLike | None = None, metric: str = DEFAULT_METRIC,
+                reps: int = aggregates.DEFAULT_REPS, seed: int = 0,
+                sources: Sequence[str] = ()) -> list[Path]:
+    """The report of ``runs`` (already read) into the folder ``out``: :func:`report`'s
+    files; ``pairs`` are ``(X, Y)`` algorithms of ``runs``, ``sources`` the file names the
+    table's caption gives. Returns the files written."""
+    parsed = list(pairs)
     scores = collect_scores(runs, metric, bounds)
 
     import matplotlib
@@ -159,7 +171,7 @@ def report(results: Sequence[str | os.PathLike], out: str | os.PathLike,
         written.append(_plot_curves(out / "sample_efficiency.png", curves, scores, metric))
     written.append(_write_csv(out / "report.csv", agg, poi, scores, metric))
     written.append(_write_md(out / "report.md", agg, poi, scores, metric, reps, seed,
-                             [str(p) for p in results]))
+                             sources))
     return written
 
 
