@@ -61,7 +61,8 @@ def command(job: Job, options: CampaignOptions, state: str) -> list[str]:
 
 def build_all(jobs: list[Job], options: CampaignOptions) -> list[str]:
     """Builds every job's ``PPOConfig`` in-process (validation only); returns the failures."""
-    from rllib_cohet.experiment import ExperimentError, build_config, load_experiment
+    from rllib_cohet.experiment import build_config, load_experiment
+    from rllib_cohet.settings import ExperimentError
 
     failed = []
     for job in jobs:
