@@ -247,11 +247,15 @@ def read_trial_evaluations(trial: Path, name: str | None = None) -> TrialEvaluat
         if line.strip():
             row = json.loads(line)
             rows[int(row.get("training_iteration", 0))] = row
+    # RLlib carries the last evaluation's results into the iterations after it that do not
+    # evaluate (the same episode returns again): only iterations k * interval evaluated
+    interval = int((info.get("evaluation") or {}).get("interval") or 1)
     steps = tuple(
         (it, int(row.get("num_env_steps_sampled_lifetime", 0)),
          tuple(float(v) for v in row["evaluation"]["env_runners"][EPISODE_RETURNS]))
         for it, row in sorted(rows.items())
-        if EPISODE_RETURNS in ((row.get("evaluation") or {}).get("env_runners") or {}))
+        if it % interval == 0
+        and EPISODE_RETURNS in ((row.get("evaluation") or {}).get("env_runners") or {}))
     if "evaluation" not in info or not steps:
         raise ExperimentError(
             f"evaluate: {trial / 'result.json'} has no evaluation results "
