@@ -216,3 +216,32 @@ def test_evaluation_off_builds_no_evaluation_runner():
     assert (ev.explore, ev.num_envs_per_env_runner, ev.env_config["seed"]) == (
         False, 8, 2 + EVALUATION_SEED_OFFSET)
     assert ev.env_runner_cls is on.env_runner_cls  # the batched runner evaluates too
+
+
+def test_only_iterations_of_the_interval_are_evaluations(tmp_path):
+    """RLlib repeats the last evaluation's results in the iterations after it that do not
+    evaluate (interval 2: iteration 3 carries iteration 2's); those are not steps."""
+    import pickle
+
+    from rllib_cohet.evaluate import read_trial_evaluations
+
+    evaluation = {"interval": 2, "episodes": 2, "seeds": None, "deterministic": True,
+                  "absolute_episodes": None, "write_json": True}
+    (tmp_path / "params.json").write_text(json.dumps({
+        "seed": 0, "env_config": {"scenario": "navigation"},
+        "learner_config_dict": {"rllib_cohet": {"variant": "hetgppo",
+                                                "evaluation": evaluation}}}))
+    returns = {2: [1.0, 2.0], 3: [1.0, 2.0], 4: [3.0, 4.0]}  # 3: a stale copy of 2
+    (tmp_path / "result.json").write_text("".join(json.dumps({
+        "training_iteration": it, "num_env_steps_sampled_lifetime": 100 * it,
+        **({"evaluation": {"env_runners": {"episode_returns": returns[it]}}}
+           if it in returns else {})}) + "\n" for it in (1, 2, 3, 4)))
+    for k, it in enumerate((2, 4)):
+        ckpt = tmp_path / f"checkpoint_00000{k}"
+        ckpt.mkdir()
+        (ckpt / "rllib_checkpoint.json").write_text("{}")
+        (ckpt / "algorithm_state.pkl").write_bytes(pickle.dumps({"training_iteration": it}))
+    trial = read_trial_evaluations(tmp_path)
+    assert [(it, count, r) for it, count, r in trial.steps] == [
+        (2, 200, (1.0, 2.0)), (4, 400, (3.0, 4.0))]
+    assert trial.best_checkpoint().name == "checkpoint_000001"  # mean 3.5 at iteration 4
