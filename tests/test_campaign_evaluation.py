@@ -26,7 +26,7 @@ from rllib_cohet.evaluation.marl_eval_layout import (
 
 NAN = math.nan
 VARIANTS = ("ippo", "hetgppo", "cohet_team", "cohet_self")
-EVAL_SETS = ["evaluation.interval=5", "evaluation.episodes=32", "evaluation.write_json=true",
+EVAL_SETS = ["evaluation.interval=10", "evaluation.episodes=32", "evaluation.write_json=true",
              "checkpoint_config.num_to_keep=null"]
 
 
@@ -47,7 +47,8 @@ def test_table_runs_evaluate_and_keep_every_checkpoint_searches_do_not(tmp_path)
     assert _sets(command(jobs["table3"], args, "new"))[-4:] == EVAL_SETS
     assert not any(s.startswith("evaluation.") for s in _sets(command(jobs["search"], args,
                                                                       "new")))
-    small = _args(tmp_path, "--eval-interval", "1", "--eval-episodes", "8", "--steps", "6000")
+    small = _args(tmp_path, "--eval-interval", "1", "--eval-episodes", "8", "--steps", "6000",
+                  "--checkpoint-freq", "1")
     assert _sets(command(plan(small)[0], small, "new"))[-4:-2] == [
         "evaluation.interval=1", "evaluation.episodes=8"]
     off = _args(tmp_path, "--eval-interval", "0")
@@ -65,7 +66,7 @@ def test_table_runs_evaluate_and_keep_every_checkpoint_searches_do_not(tmp_path)
 @pytest.mark.parametrize(("flags", "message"), [
     (["--eval-interval", "-1"], "--eval-interval must be >= 0"),
     (["--eval-episodes", "0"], "--eval-episodes must be >= 1"),
-    (["--eval-interval", "2"], "--checkpoint-freq 5 is not a multiple of --eval-interval 2"),
+    (["--eval-interval", "7"], "--eval-interval 7 is not a multiple of --checkpoint-freq 5"),
 ])
 def test_bad_evaluation_flags_exit_2_naming_the_flag(tmp_path, capsys, flags, message):
     with pytest.raises(SystemExit) as e:

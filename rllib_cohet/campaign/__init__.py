@@ -32,7 +32,7 @@ run cut off mid-way continues from its last checkpoint with ``rllib train --resu
 its Tune folder under ``--results`` is still there. ``--commit-records`` commits ``--docs``
 each time a job has written its rows and when a sweep stops.
 
-Held-out evaluation (``--eval-interval``, default every 5 iterations, ``--eval-episodes``
+Held-out evaluation (``--eval-interval``, default every 10 iterations, ``--eval-episodes``
 32): each Table-1 and Table-3 run writes marl-eval's file, kept as ``--docs``/marl_eval/
 <key>.json; the report joins Table 1's into ``--docs``/marl_eval.json and adds rliable
 aggregates to docs/results.md.

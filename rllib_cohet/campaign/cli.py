@@ -58,10 +58,10 @@ def _budget_flags(p: argparse.ArgumentParser) -> None:
 
 def _run_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--checkpoint-freq", type=int, default=5)
-    p.add_argument("--eval-interval", type=int, default=5, metavar="N",
+    p.add_argument("--eval-interval", type=int, default=10, metavar="N",
                    help="held-out evaluation of the Table-1 and Table-3 runs every N "
-                        "iterations (evaluation.interval; 0: off; default 5, about 4%% of "
-                        "a reference run); --checkpoint-freq must be a multiple of it")
+                        "iterations (evaluation.interval; 0: off; default 10: about 5%% of a "
+                        "reference run's iterations); a multiple of --checkpoint-freq")
     p.add_argument("--eval-episodes", type=int, default=32, metavar="M",
                    help="episodes per evaluation (evaluation.episodes, default 32; the "
                         "absolute metric at the end: 10 x M)")
@@ -118,10 +118,11 @@ def _check(p: argparse.ArgumentParser, args: argparse.Namespace) -> None:
         p.error(f"--eval-interval must be >= 0 (0: off), got {args.eval_interval}")
     if args.eval_episodes < 1:
         p.error(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
-    if args.eval_interval and args.checkpoint_freq % args.eval_interval:
-        p.error(f"--checkpoint-freq {args.checkpoint_freq} is not a multiple of "
-                f"--eval-interval {args.eval_interval} (the absolute metric's best checkpoint "
-                "is picked among those saved at an evaluation)")
+    if args.eval_interval and (args.checkpoint_freq < 1
+                               or args.eval_interval % args.checkpoint_freq):
+        p.error(f"--eval-interval {args.eval_interval} is not a multiple of --checkpoint-freq "
+                f"{args.checkpoint_freq} (the absolute metric re-evaluates the best evaluated "
+                "policy: every evaluation needs its checkpoint)")
     if args.batch % args.envs:
         p.error(f"--batch {args.batch} is not a multiple of --envs {args.envs}")
     if args.time_limit is not None:

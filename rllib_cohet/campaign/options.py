@@ -43,7 +43,7 @@ class CampaignOptions:
     table3_seeds: int = 2
     table3_agents: tuple[int, ...] = TABLE3_AGENTS
     checkpoint_freq: int = 5
-    eval_interval: int = 5
+    eval_interval: int = 10
     eval_episodes: int = 32
     jobs: int = 1
     cpus_per_job: int = 1

@@ -82,7 +82,7 @@ def rliable_lines(docs: Path, rows: Sequence, rel: Path, reps: int = 2000) -> li
     if path is None:
         return L + ["No Table-1 run has held-out evaluation data yet (these rows were trained "
                     "without `evaluation:`; runs of `rllib reproduce --eval-interval N`, N >= "
-                    "1, the default 5, have it), so there is nothing to aggregate here."]
+                    "1, the default 10, have it), so there is nothing to aggregate here."]
     kept, left = select(runs)
     L += [f"The paper-metric tables above are final *training* returns. Here: the "
           f"campaign's held-out evaluations ([`{rel}/{path.name}`]({rel}/{path.name}), "
