@@ -192,7 +192,9 @@ def _run_bad(argv: list[str], capsys, monkeypatch) -> str:
     def ray_must_not_start(*args, **kwargs):
         raise AssertionError("Ray was started for a bad input")
 
-    monkeypatch.setattr(rllib_cohet.train, "init_ray", ray_must_not_start)
+    import rllib_cohet.ray_start
+
+    monkeypatch.setattr(rllib_cohet.ray_start, "init_ray", ray_must_not_start)
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err and "Traceback" not in "\n".join(err)
