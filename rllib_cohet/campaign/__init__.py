@@ -32,10 +32,16 @@ run cut off mid-way continues from its last checkpoint with ``rllib train --resu
 its Tune folder under ``--results`` is still there. ``--commit-records`` commits ``--docs``
 each time a job has written its rows and when a sweep stops.
 
+Held-out evaluation (``--eval-interval``, default every 10 iterations, ``--eval-episodes``
+32): each Table-1 and Table-3 run writes marl-eval's file, kept as ``--docs``/marl_eval/
+<key>.json; the report joins Table 1's into ``--docs``/marl_eval.json and adds rliable
+aggregates to docs/results.md.
+
 Modules, each importing only those above it: :mod:`constants`, :mod:`paper`,
 :mod:`profiles`, :mod:`options`, :mod:`job`, :mod:`git`, :mod:`sweep_log`,
-:mod:`statistics`, :mod:`records`, :mod:`plan`, :mod:`versions`, :mod:`schedule`,
-:mod:`launch`, :mod:`forget`, :mod:`sweep`, :mod:`figures`, :mod:`report`, :mod:`cli`.
+:mod:`statistics`, :mod:`marl_eval`, :mod:`records`, :mod:`plan`, :mod:`versions`,
+:mod:`schedule`, :mod:`launch`, :mod:`forget`, :mod:`sweep`, :mod:`figures`,
+:mod:`rliable_section`, :mod:`report`, :mod:`cli`.
 
 Profiles and their versions (:mod:`profiles`): every row says which version produced it
 (``reference-v2``, ``reference-v1``, ``project``), a job is done by a row of its own version

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 
 from rllib_cohet.campaign.constants import SEARCH_CSV, TABLES
 from rllib_cohet.campaign.job import Job
+from rllib_cohet.campaign.marl_eval import run_file
 from rllib_cohet.campaign.options import CampaignOptions
 from rllib_cohet.campaign.plan import carried_rows, done_keys, finished_rows, plan
 from rllib_cohet.campaign.profiles import UNLABELLED
@@ -16,8 +17,8 @@ from rllib_cohet.settings import ExperimentError
 
 
 def _remove(job: Job, options: CampaignOptions) -> int:
-    """Removes ``job``'s rows (those of the profile's version), curve and Tune folder;
-    returns the rows removed."""
+    """Removes ``job``'s rows (those of the profile's version), curve, marl-eval file and
+    Tune folder; returns the rows removed."""
     version = options.spec.version
 
     def own(r: dict[str, str]) -> bool:
@@ -31,6 +32,7 @@ def _remove(job: Job, options: CampaignOptions) -> int:
         rows = remove_rows(options.docs / TABLES[job.kind],
                            lambda r: own(r) and r["key"] == job.key)
         (options.docs / "curves" / f"{job.key}.csv").unlink(missing_ok=True)
+        run_file(options.docs, job.key).unlink(missing_ok=True)
     shutil.rmtree(job.storage(options.results), ignore_errors=True)
     return rows
 

@@ -13,7 +13,9 @@ every row with the version of the profile that produced it (``profile``: ``refer
 :data:`~rllib_cohet.campaign.profiles.UNLABELLED`, and is rewritten with it filled when a
 row is appended);
 - ``curves/<key>.csv``: per training iteration, the run's env steps, returns, raw and added
-  r_int and dynamics loss (what Figures 3 and 4 are drawn from).
+  r_int and dynamics loss (what Figures 3 and 4 are drawn from);
+- ``marl_eval/<key>.json``: the run's held-out evaluations and absolute metric, where it
+  was trained with evaluation on (:mod:`rllib_cohet.campaign.marl_eval`).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import numpy as np
 from rllib_cohet.campaign.constants import SEARCH_CSV, TABLES
 from rllib_cohet.campaign.git import git_commit
 from rllib_cohet.campaign.job import Job
+from rllib_cohet.campaign.marl_eval import keep_run_file
 from rllib_cohet.campaign.options import CampaignOptions
 from rllib_cohet.campaign.profiles import UNLABELLED
 from rllib_cohet.runs import (
@@ -279,4 +282,5 @@ def record(job: Job, options: CampaignOptions, wall_s: float,
     append_records(options.docs / TABLES[job.kind],
                    [_run_row(job, run, wall_s, commit, options.spec.version)])
     write_curve(run, options.docs / "curves" / f"{job.key}.csv")
+    keep_run_file(job, run.path, options.docs)  # its held-out evaluations, if it has them
     return None
