@@ -40,7 +40,8 @@ def _sets(cmd: list[str]) -> list[str]:
 
 
 def test_table_runs_evaluate_and_keep_every_checkpoint_searches_do_not(tmp_path):
-    args = _args(tmp_path, "--scenarios", "sampling")
+    # profile v1 plans every kind of job (v2 plans no beta search and no Table 3)
+    args = _args(tmp_path, "--profile", "reference_v1", "--scenarios", "sampling")
     jobs = {j.kind: j for j in plan(args)}
     table1 = _sets(command(jobs["table1"], args, "new"))
     assert table1[-4:] == EVAL_SETS and "checkpoint_config.checkpoint_frequency=5" in table1
@@ -163,8 +164,8 @@ def test_results_md_rliable_section_from_hand_made_marl_eval_files(tmp_path):
 
 
 def test_a_finished_run_keeps_its_marl_eval_file_in_docs(tmp_path):
-    args = _args(tmp_path, "--scenarios", "sampling", "--steps", "12000",
-                 "--search-steps", "0", "--table3-steps", "0")
+    args = _args(tmp_path, "--profile", "reference_v1", "--scenarios", "sampling",
+                 "--steps", "12000", "--search-steps", "0", "--table3-steps", "0")
     job = next(j for j in plan(args) if j.key == "sampling_hetgppo_s0")
     trial = job.storage(args.results) / "exp" / "t0"
     write_trial(trial, "hetgppo", 0, [NAN, 8.0])
