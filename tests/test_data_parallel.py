@@ -115,8 +115,8 @@ def test_two_learners_train_and_checkpoints_move_between_1_and_2(variant, ray_se
 
 
 def test_half_a_learner_is_refused(tmp_path):
-    body = ("x:\n  env: navigation\n  run: PPO\n  config: {num_learners: 0.5}\n"
-            "  cohet: {variant: hetgppo}\n")
+    body = ("x:\n  env: navigation\n  run: PPO\n  runner: {num_learners: 0.5}\n"
+            "  variant: hetgppo\n")
     path = tmp_path / "x.yaml"
     path.write_text(body)
     proc = subprocess.run([sys.executable, "-m", "rllib_cohet.cli", "train", "-f", str(path)],
