@@ -613,6 +613,8 @@ def test_the_commit_is_dirty_only_when_what_a_run_executes_changed(tmp_path):
     (tmp_path / "docs/reproduce/t.csv").write_text("2\n")
     (tmp_path / "rllib_cohet/new.py").write_text("untracked\n")
     assert git_commit(tmp_path) == clean  # docs, README, untracked files
+    git("commit", "-q", "-am", "records and README")  # a records commit moves HEAD, not the code
+    assert git_commit(tmp_path) == clean
     for name in ("configs/a.yaml", "rllib_cohet/x.py"):
         (tmp_path / name).write_text("2\n")
         assert git_commit(tmp_path) == clean + "-dirty"

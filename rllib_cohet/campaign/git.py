@@ -21,9 +21,14 @@ def _git(root: Path, *args: str, check: bool = False) -> subprocess.CompletedPro
 
 
 def git_commit(root: Path = ROOT) -> str:
-    """HEAD's short hash, ``-dirty`` when a tracked file of :data:`RUN_INPUTS` differs from
-    it (the run's code is then not that commit's)."""
-    commit = _git(root, "rev-parse", "--short", "HEAD").stdout.strip() or "unknown"
+    """The code's commit: the short hash of the last commit that changed :data:`RUN_INPUTS`
+    (what a run executes), ``-dirty`` when a tracked file of them differs from it.
+
+    Not HEAD's: the records' own commits (``--commit-records``), docs and README move HEAD
+    without changing a run, so rows of one frozen code state carry one commit.
+    """
+    commit = (_git(root, "log", "-1", "--format=%h", "--", *RUN_INPUTS).stdout.strip()
+              or _git(root, "rev-parse", "--short", "HEAD").stdout.strip() or "unknown")
     changed = _git(root, "status", "--porcelain", "--untracked-files=no", "--",
                    *RUN_INPUTS).stdout
     return commit + ("-dirty" if changed else "")
