@@ -26,7 +26,7 @@
 The SND of each row is that of the policies on the states of that row's episodes (the true
 observations; for ``comm_radius`` with the shifted neighbourhoods). Every shift is checked
 against the checkpoint (its agents, its scenario's kwargs, whether it communicates) before
-Ray starts: :func:`parse_shift` raises :class:`~rllib_cohet.experiment.ExperimentError`.
+Ray starts: :func:`parse_shift` raises :class:`~rllib_cohet.settings.ExperimentError`.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from rllib_cohet.experiment import ExperimentError
+from rllib_cohet.settings import ExperimentError
 
 #: The shift keys besides ``environment.scenario_kwargs.<key>``.
 SHIFT_KEYS: tuple[str, ...] = ("obs_noise", "comm_radius", "drop")
