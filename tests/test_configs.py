@@ -24,7 +24,8 @@ SCENARIO_OF_FILE = {
 }
 VARIANT_OF_FILE = {"team": "cohet_team", "self": "cohet_self", "hetgppo": "hetgppo", "ippo": "ippo"}
 #: Experiment files beyond the scenario x variant grid: name -> what they build.
-EXTRA_FILES = {"navigation_homgppo.yaml": "hetgppo with policy.sharing: all (HomGPPO)"}
+EXTRA_FILES = {"navigation_homgppo.yaml": "hetgppo with policy.sharing: all (HomGPPO)",
+               "sampling_homgppo.yaml": "hetgppo with policy.sharing: all (HomGPPO)"}
 EXPERIMENT_FILES = sorted(p for p in CONFIGS.glob("*.yaml")
                           if p.stem != "smoke" and p.name not in EXTRA_FILES)
 #: The reference profile (the authors' settings), version 2: one folder, its bases in
