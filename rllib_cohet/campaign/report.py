@@ -503,6 +503,14 @@ def _beta_search(rec: _Records) -> list[str]:
     return L
 
 
+def _heterogeneity(rec: _Records) -> list[str]:
+    """HetGPPO, HomGPPO and CoHet_team: return, SND and return under obs_noise (issue 39;
+    :mod:`rllib_cohet.campaign.heterogeneity`), only where its CSV exists."""
+    from rllib_cohet.campaign.heterogeneity import CSV_NAME, read_rows, report_lines
+
+    return report_lines(read_rows(rec.options.docs / CSV_NAME), str(rec.rel))
+
+
 def _full_budget() -> list[str]:
     return [
         "", "## What a full-budget run needs", "", FULL_ITERATION, "",
@@ -574,7 +582,7 @@ def write_report(options: CampaignOptions) -> Path:
              *versions_lines(rec.options, [*rec.t1, *rec.t3, *rec.searched]),
              *_campaign_lines(rec),
              *_table1(rec), *_metric(rec), *_differences(rec), *_table2(rec), *_figures(rec),
-             *_table3(rec), *_beta_search(rec), *_full_budget(),
+             *_table3(rec), *_beta_search(rec), *_heterogeneity(rec), *_full_budget(),
              *_project_profile(options.results_md)]
     options.results_md.write_text("\n".join(lines) + "\n")
     return options.results_md
