@@ -43,7 +43,7 @@ def _write(path: Path, rows: list[dict]) -> None:
         writer.writerows(rows)
 
 
-def test_plan_is_18_runs_seed_by_seed_with_the_project_configs():
+def test_plan_is_18_runs_scenario_by_scenario_then_seed_by_seed():
     jobs = plan(4, 6000, 30, 3)
     assert len(jobs) == 18 and len({j.key for j in jobs}) == 18
     assert [j.key for j in jobs[:3]] == ["navigation_hetgppo_s0", "navigation_homgppo_s0",
@@ -52,7 +52,7 @@ def test_plan_is_18_runs_seed_by_seed_with_the_project_configs():
                                         "sampling") for v in ("hetgppo", "homgppo", "team")}
     cmd = jobs[4].train_command(Path("res"), resume=False)
     assert cmd[cmd.index("--stop") + 1] == '{"training_iteration": 4}'
-    assert "diversity.snd_interval=1" in cmd and "runner.seed=0" in cmd
+    assert "diversity.snd_interval=1" in cmd and "runner.seed=1" in cmd  # navigation, seed 1
     assert jobs[4].train_command(Path("res"), resume=True)[-3:] == ["--resume", "--num-cpus",
                                                                     "1"]
     ev = jobs[0].evaluate_command(Path("trial"), 30, Path("out.csv"))

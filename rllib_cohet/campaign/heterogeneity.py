@@ -106,10 +106,12 @@ class HetJob:
                 "--shift-csv", str(out)]
 
 
-def plan(iterations: int, batch: int, envs: int, seeds: int) -> list[HetJob]:
-    """Every run, seed by seed (so a partial result has every cell's first seeds)."""
+def plan(iterations: int, batch: int, envs: int, seeds: int,
+         scenarios: Sequence[str] = SCENARIOS) -> list[HetJob]:
+    """Every run of ``scenarios``, one scenario after the other, seed by seed within it (so
+    a partial result has whole scenarios, each cell's first seeds first)."""
     return [HetJob(s, v, seed, iterations, batch, envs)
-            for seed in range(seeds) for s in SCENARIOS for v in VARIANTS]
+            for s in scenarios for seed in range(seeds) for v in VARIANTS]
 
 
 def read_rows(path: Path) -> list[dict[str, str]]:
@@ -269,6 +271,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--batch", type=int, default=6000, help="env steps per iteration")
     p.add_argument("--envs", type=int, default=30, help="sub-envs (30: one 200-step episode "
                    "each per iteration)")
+    p.add_argument("--scenarios", nargs="+", choices=SCENARIOS, default=list(SCENARIOS),
+                   help="in the order run (default: navigation sampling)")
     p.add_argument("--seeds", type=int, default=3, help="seeds 0 .. N-1 (default 3)")
     p.add_argument("--episodes", type=int, default=30, help="evaluation episodes per noise "
                    "level (default 30)")
@@ -283,7 +287,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     path = args.docs / CSV_NAME
     done = {r["key"] for r in read_rows(path)}
-    jobs = [j for j in plan(args.iterations, args.batch, args.envs, args.seeds)
+    jobs = [j for j in plan(args.iterations, args.batch, args.envs, args.seeds,
+                             args.scenarios)
             if j.key not in done]
     print(f"{len(done)} runs recorded, {len(jobs)} to go", flush=True)
     lock, failed, start = threading.Lock(), [], time.time()
