@@ -292,6 +292,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             if j.key not in done]
     print(f"{len(done)} runs recorded, {len(jobs)} to go", flush=True)
     lock, failed, start = threading.Lock(), [], time.time()
+    commit = git_commit()  # the code the runs start from (records commits do not change it)
 
     def one(job: HetJob) -> None:
         got = do_job(job, args.results, args.episodes)
@@ -300,7 +301,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 failed.append(got)
                 print(f"FAILED {got}", flush=True)
                 return
-            _append(path, row_of(job, got[1], got[2], git_commit()))
+            _append(path, row_of(job, got[1], got[2], commit))
             print(f"recorded {job.key} ({time.time() - start:.0f} s)", flush=True)
             if args.commit_records:
                 commit_records([path], f"heterogeneity: {job.key} recorded")
