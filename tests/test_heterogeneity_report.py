@@ -102,4 +102,6 @@ def test_the_section_gives_mean_and_t_interval_over_seeds_per_cell(tmp_path):
     # placed after the paper's tables, before the full-budget section
     assert text.index("## Beta search") < text.index("## Heterogeneity") < text.index(
         "## What a full-budget run needs")
+    assert ("- Not run yet: 13 of 18 runs (navigation_cohet_team_s0, navigation_cohet_team_s1, "
+            "navigation_homgppo_s2, navigation_cohet_team_s2, sampling_hetgppo_s0, ") in text
     assert report_lines([]) == []

@@ -206,6 +206,16 @@ def _floats(rows: Sequence[dict[str, str]], column: str) -> list[float]:
             for r in rows]
 
 
+def _missing_line(rows: Sequence[dict[str, str]], iterations: int) -> list[str]:
+    """The runs of the default plan (3 seeds) without a row, if any."""
+    have = {r["key"] for r in rows}
+    missing = [j.key for j in plan(iterations, 0, 0, 3) if j.key not in have]
+    if not missing:
+        return []
+    return [f"- Not run yet: {len(missing)} of 18 runs ({', '.join(missing)}); the command "
+            "below resumes them."]
+
+
 def report_lines(rows: Sequence[dict[str, str]], rel: str = "reproduce") -> list[str]:
     """The results.md section of the CSV's rows: per scenario and variant, the final team
     return, the final SND, the evaluation's team return at each noise level and its drop
@@ -239,7 +249,8 @@ def report_lines(rows: Sequence[dict[str, str]], rel: str = "reproduce") -> list
          "checkpoint afresh, so each sees the same episodes' initial states. "
          f"*drop*: noise {top:g} minus noise 0, paired by seed.",
          "- Each cell: mean [95% Student's t interval] over the seeds (with 3 seeds the "
-         "half-width is 2.48 standard deviations).", "",
+         "half-width is 2.48 standard deviations).",
+         *_missing_line(rows, iterations[-1]), "",
          "Commands:", "", "```bash",
          "OMP_NUM_THREADS=1 python -m rllib_cohet.campaign.heterogeneity --jobs 2 "
          f"--iterations {iterations[-1]} --commit-records",
