@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-import rllib_cohet.train
+import rllib_cohet.ray_start
 from rllib_cohet import cli
 from rllib_cohet.config import build_ppo_config
 from rllib_cohet.shift import CheckpointFacts, parse_shift
@@ -33,7 +33,7 @@ def _no_ray(monkeypatch):
     def ray_must_not_start(*args, **kwargs):
         raise AssertionError("Ray was started for a bad input")
 
-    monkeypatch.setattr(rllib_cohet.train, "init_ray", ray_must_not_start)
+    monkeypatch.setattr(rllib_cohet.ray_start, "init_ray", ray_must_not_start)
 
 
 @pytest.mark.parametrize("shift, expected", [
