@@ -1,4 +1,4 @@
-"""Heterogeneity's first result (issue 39 item 4): HetGPPO, HomGPPO and CoHet_team compared
+"""Heterogeneity's first result: HetGPPO, HomGPPO and CoHet_team compared
 on final return, System Neural Diversity and return under observation noise on one agent.
 
     OMP_NUM_THREADS=1 python -m rllib_cohet.campaign.heterogeneity --jobs 2 --commit-records
@@ -228,7 +228,7 @@ def report_lines(rows: Sequence[dict[str, str]], rel: str = "reproduce") -> list
     steps = sorted({int(r["env_steps"]) for r in rows})
     seeds = sorted({int(r["seed"]) for r in rows})
     episodes = sorted({r["eval_episodes"] for r in rows})
-    L = ["", "## Heterogeneity: HetGPPO, HomGPPO and CoHet_team (issue 39)", "",
+    L = ["", "## Heterogeneity: HetGPPO, HomGPPO and CoHet_team", "",
          "How different the learned agents are, whether unshared parameters matter, and how "
          "the team copes when one agent's observations are noisy. Project profile "
          "(`configs/<scenario>_hetgppo.yaml`, `_homgppo.yaml`: the same network with "

@@ -14,7 +14,7 @@ they always had; ``/`` would make a folder).
 key, and trains one tiny iteration of each on one seed), that version's rows stand for this
 one's: a job of such a cell is done by a *clean* row (its commit not ``-dirty``) of the
 older version with the job's key before the suffix and its budget (iterations, env steps).
-Profile v2 (issue 40) changes nothing that HetGPPO and IPPO run in navigation, flocking and
+Profile v2 changes nothing that HetGPPO and IPPO run in navigation, flocking and
 sampling, so those 24 runs carry over from v1; the ``-dirty`` ones among them run again.
 """
 
@@ -77,7 +77,7 @@ class Profile:
 PROFILES: dict[str, Profile] = {p.name: p for p in (
     Profile("reference", "configs/reference", "reference-v2", "reproduce_reference_v2",
             key_suffix="_v2",
-            # issue 40 item 4: what v2 changes, most changed first; no beta search, no Table 3
+            # what v2 changes, most changed first; no beta search, no Table 3
             scenarios=("reverse_transport", "joint_passage", "simple_spread", "navigation",
                        "flocking", "sampling"),
             search_steps=0, table3_steps=0, carried_from="reference-v1",

@@ -509,8 +509,8 @@ def _beta_search(rec: _Records) -> list[str]:
 
 
 def _heterogeneity(rec: _Records) -> list[str]:
-    """HetGPPO, HomGPPO and CoHet_team: return, SND and return under obs_noise (issue 39;
-    :mod:`rllib_cohet.campaign.heterogeneity`), only where its CSV exists."""
+    """HetGPPO, HomGPPO and CoHet_team: return, SND and return under obs_noise
+    (:mod:`rllib_cohet.campaign.heterogeneity`), only where its CSV exists."""
     from rllib_cohet.campaign.heterogeneity import CSV_NAME, read_rows, report_lines
 
     return report_lines(read_rows(rec.options.docs / CSV_NAME), str(rec.rel))
