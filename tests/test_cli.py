@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from cli_errors import run_bad
 from waiting import run
 
 # Imported here, outside any capsys capture: Ray and RLlib bind their log handlers to
@@ -248,18 +249,6 @@ BAD_FILES = {
 }
 
 
-def _run_bad(argv: list[str], capsys, monkeypatch) -> str:
-    """Runs the CLI in-process, asserts exit 2 before Ray, returns the error line."""
-
-    def ray_must_not_start(*args, **kwargs):
-        raise AssertionError("Ray was started for a bad input")
-
-    monkeypatch.setattr(rllib_cohet.ray_start, "init_ray", ray_must_not_start)
-    assert cli.main(argv) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert err and "Traceback" not in "\n".join(err)
-    assert err[-1].startswith("rllib: error: ")
-    return err[-1]
 
 
 @pytest.mark.parametrize("case", list(BAD_FILES))
@@ -267,7 +256,7 @@ def test_bad_experiment_file_exits_2_with_the_fix(case, tmp_path, capsys, monkey
     data, expected = BAD_FILES[case]
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(data))
-    line = _run_bad(["train", "-f", str(path)], capsys, monkeypatch)
+    line = run_bad(["train", "-f", str(path)], capsys, monkeypatch)
     assert expected in line
     assert str(path) in line  # the message says which file
 
@@ -295,24 +284,24 @@ def test_bad_experiment_file_exits_2_with_the_fix(case, tmp_path, capsys, monkey
 )
 def test_bad_flags_exit_2(flags, expected, tmp_path, capsys, monkeypatch):
     args = ["train", "-f", str(SMOKE), "--storage-path", str(tmp_path), *flags]
-    assert expected in _run_bad(args, capsys, monkeypatch)
+    assert expected in run_bad(args, capsys, monkeypatch)
 
 
 def test_bad_files_exit_2(tmp_path, capsys, monkeypatch):
-    assert "cannot read" in _run_bad(["train", "-f", str(tmp_path / "nope.yaml")],
+    assert "cannot read" in run_bad(["train", "-f", str(tmp_path / "nope.yaml")],
                                      capsys, monkeypatch)
     dup = tmp_path / "dup.yaml"
     dup.write_text("exp:\n  env: navigation\n  env: sampling\n")
-    assert "key 'env' is given twice (line 3)" in _run_bad(["train", "-f", str(dup)],
+    assert "key 'env' is given twice (line 3)" in run_bad(["train", "-f", str(dup)],
                                                           capsys, monkeypatch)
-    ev = _run_bad(["evaluate", str(tmp_path)], capsys, monkeypatch)
+    ev = run_bad(["evaluate", str(tmp_path)], capsys, monkeypatch)
     assert "no RLlib checkpoint" in ev
-    assert "no RLlib checkpoint" in _run_bad(["render", str(tmp_path)], capsys, monkeypatch)
-    assert "--out must end in .gif or .mp4, got 'x.avi'" in _run_bad(
+    assert "no RLlib checkpoint" in run_bad(["render", str(tmp_path)], capsys, monkeypatch)
+    assert "--out must end in .gif or .mp4, got 'x.avi'" in run_bad(
         ["render", str(tmp_path), "--out", "x.avi"], capsys, monkeypatch)
-    assert "--size must be in 16..2000" in _run_bad(
+    assert "--size must be in 16..2000" in run_bad(
         ["render", str(tmp_path), "--size", "0"], capsys, monkeypatch)
-    assert "no Tune trial (result.json / progress.csv)" in _run_bad(["plot", str(tmp_path)], capsys,
+    assert "no Tune trial (result.json / progress.csv)" in run_bad(["plot", str(tmp_path)], capsys,
                                                       monkeypatch)
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_errors import run_bad
 from waiting import run
 
 # Imported outside any capsys capture (see tests/test_cli.py).
@@ -161,14 +162,14 @@ def test_the_batched_runner_keeps_each_sub_envs_first_episodes():
 def test_bad_evaluation_settings_exit_2(overrides, expected, tmp_path, capsys, monkeypatch):
     args = ["train", "-f", str(SMOKE), "--storage-path", str(tmp_path),
             *[a for kv in overrides for a in ("--set", kv)]]
-    assert expected in _run_bad(args, capsys, monkeypatch)
+    assert expected in run_bad(args, capsys, monkeypatch)
     assert not list(tmp_path.iterdir())
 
 
 def test_evaluate_out_bad_input_exit_2(tmp_path, capsys, monkeypatch):
-    assert "--out x.txt: the results file must end in .json" in _run_bad(
+    assert "--out x.txt: the results file must end in .json" in run_bad(
         ["evaluate", str(tmp_path), "--out", "x.txt"], capsys, monkeypatch)
-    assert "folder nope does not exist" in _run_bad(
+    assert "folder nope does not exist" in run_bad(
         ["evaluate", str(tmp_path), "--out", "nope/r.json"], capsys, monkeypatch)
     # A trial trained without evaluation.
     plain = tmp_path / "exp" / "plain_0"
@@ -178,26 +179,14 @@ def test_evaluate_out_bad_input_exit_2(tmp_path, capsys, monkeypatch):
         {"seed": 0, "env_config": {"scenario": "navigation"},
          "learner_config_dict": {"rllib_cohet": {"variant": "hetgppo"}}}))
     out = tmp_path / "r.json"
-    assert "has no evaluation results" in _run_bad(
+    assert "has no evaluation results" in run_bad(
         ["evaluate", str(tmp_path / "exp"), "--out", str(out)], capsys, monkeypatch)
-    assert "--name given 2 time(s) for 1 run path(s)" in _run_bad(
+    assert "--name given 2 time(s) for 1 run path(s)" in run_bad(
         ["evaluate", str(plain), "--out", str(out), "--name", "a", "--name", "b"],
         capsys, monkeypatch)
     assert not out.exists()
 
 
-def _run_bad(argv: list[str], capsys, monkeypatch) -> str:
-    """The CLI in-process: exit 2 before Ray starts, one error line (returned)."""
-
-    def ray_must_not_start(*args, **kwargs):
-        raise AssertionError("Ray was started for a bad input")
-
-    monkeypatch.setattr(rllib_cohet.ray_start, "init_ray", ray_must_not_start)
-    assert cli.main(argv) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert err and "Traceback" not in "\n".join(err)
-    assert err[-1].startswith("rllib: error: ")
-    return err[-1]
 
 
 def test_evaluation_off_builds_no_evaluation_runner():
