@@ -3,6 +3,7 @@ the report and the commits of the records."""
 
 from __future__ import annotations
 
+import csv
 import math
 import shutil
 import subprocess
@@ -699,21 +700,32 @@ REAL_DOCS = ROOT / "docs" / "reproduce"
 CARRIED = {(s, v) for s in ("navigation", "flocking", "sampling") for v in ("ippo", "hetgppo")}
 
 
-def _real_campaign(tmp_path: Path, *extra: str):
-    """Options over a copy of the committed CSVs (the first campaign's 268 rows, all v1)."""
+def _real_campaign(tmp_path: Path, *extra: str, v1_only: bool = False):
+    """Options over a copy of the committed CSVs (the first campaign's 268 rows, all v1, and
+    the v2 re-run's rows so far; ``v1_only``: without those, as before the re-run)."""
     docs = tmp_path / "docs"
     docs.mkdir()
     for name in ("table1.csv", "table3.csv", "beta_search.csv"):
         shutil.copy(REAL_DOCS / name, docs / name)
+    if v1_only:
+        with open(docs / "table1.csv", newline="") as f:
+            rows = list(csv.DictReader(f))
+        with open(docs / "table1.csv", "w", newline="") as f:
+            out = csv.DictWriter(f, fieldnames=list(rows[0]))
+            out.writeheader()
+            out.writerows(r for r in rows if r["profile"] == "reference-v1")
     return _args(tmp_path, *extra)
 
 
-def test_the_committed_rows_are_all_v1_and_v1s_campaign_is_complete(tmp_path):
-    t1 = read_records(REAL_DOCS / "table1.csv", RunRecord)
+def test_the_committed_v1_rows_are_v1s_whole_campaign(tmp_path):
+    # the v2 re-run appends its own rows (profile reference-v2) to table1.csv only
+    t1_all = read_records(REAL_DOCS / "table1.csv", RunRecord)
+    t1 = [r for r in t1_all if r.profile == "reference-v1"]
     t3 = read_records(REAL_DOCS / "table3.csv", RunRecord)
     searched = read_records(REAL_DOCS / "beta_search.csv", SearchRecord)
     assert (len(t1), len(t3), len(searched)) == (136, 12, 120)
-    assert {r.profile for r in [*t1, *t3, *searched]} == {"reference-v1"}
+    assert {r.profile for r in t1_all} <= {"reference-v1", "reference-v2"}
+    assert {r.profile for r in [*t3, *searched]} == {"reference-v1"}
     dirty = sorted(r.key for r in [*t1, *t3] if r.commit.endswith("-dirty"))
     assert dirty == ["joint_passage_ippo_s1", "sampling_cohet_self_s1", "sampling_cohet_self_s2",
                      "sampling_cohet_self_s3", "sampling_hetgppo_s0", "sampling_hetgppo_s2",
@@ -729,7 +741,7 @@ def test_plan_of_profile_v2_is_what_v2_changes(tmp_path):
     """Issue 40 item 4: reverse transport, then joint passage and simple spread (all 4
     variants), then CoHet of navigation, flocking, sampling; their HetGPPO and IPPO carry
     over from v1, but for the -dirty rows; no beta search, no Table 3; seeds 0-3, 34 x 6000."""
-    args = _real_campaign(tmp_path, "--profile", "reference")
+    args = _real_campaign(tmp_path, "--profile", "reference", v1_only=True)
     assert (args.search_steps, args.table3_steps, args.seeds) == (0, 0, 4)
     jobs, done = plan(args), done_keys(args)
     assert len(jobs) == 96 and all(j.kind == "table1" and j.iterations == 34 for j in jobs)
