@@ -25,6 +25,10 @@ validation:
 # Not pages: the example task's code and the campaign's records (linked or served as files).
 exclude_docs: |
   examples/results/
+# Pages that are files of the campaign's records (each also quoted inside results.md): built,
+# reachable by link, not in the navigation.
+not_in_nav: |
+  reproduce/**/report.md
 nav:
   - Home: index.md
   - Using it:
