@@ -620,6 +620,18 @@ def test_the_commit_is_dirty_only_when_what_a_run_executes_changed(tmp_path):
         (tmp_path / name).write_text("2\n")
         assert git_commit(tmp_path) == clean + "-dirty"
         git("checkout", "--", name)
+    # the report's own code is not what a run executes: neither dirty nor a new commit
+    (tmp_path / "rllib_cohet/campaign").mkdir()
+    (tmp_path / "rllib_cohet/campaign/report.py").write_text("1\n")
+    (tmp_path / "rllib_cohet/campaign/job.py").write_text("1\n")
+    git("add", "rllib_cohet/campaign/report.py")
+    git("commit", "-q", "-m", "the report's code")
+    assert git_commit(tmp_path) == clean
+    (tmp_path / "rllib_cohet/campaign/report.py").write_text("2\n")
+    assert git_commit(tmp_path) == clean
+    git("add", "rllib_cohet/campaign/job.py")
+    git("commit", "-q", "-m", "a job's code")
+    assert git_commit(tmp_path) != clean and not git_commit(tmp_path).endswith("-dirty")
 
 
 def _git(repo: Path, *a: str) -> str:
@@ -845,6 +857,17 @@ def test_report_tags_each_cell_with_the_versions_it_reads(tmp_path):
     assert table["cohet_self"].startswith("| sampling | cohet_self | 20 percent | v1 | 6 ± 1.4")
     assert any(line.startswith("- Profile versions: each Table 1 row says which version")
                for line in lines)
+    # differences only between cells that ran one version's settings: cohet_team was re-run
+    # (v2), cohet_self not yet (v1); hetgppo and ippo are carried cells (the same settings in
+    # both versions), comparable with either
+    diffs = {line.split(" | ")[1]: line for line in lines
+             if line.startswith("| sampling | ") and " - " in line.split(" | ")[1]}
+    assert diffs["cohet_team - cohet_self"] == (
+        "| sampling | cohet_team - cohet_self | | not compared (v2 vs v1) | | | not compared "
+        "| | |")
+    assert "not compared" not in diffs["cohet_self - hetgppo"]
+    assert "not compared" not in diffs["cohet_team - hetgppo"]  # both v2 (n/a: one seed)
+    assert "not compared" not in diffs["ippo - hetgppo"]  # both carried cells
     # profile v1's report reads v1 rows only
     v1_lines = _report_text(replace(args, profile="reference_v1")).splitlines()
     assert any(line.startswith("| sampling | hetgppo |  | v1 | 50.5 ± 70 ") for line in v1_lines)

@@ -20,17 +20,31 @@ def _git(root: Path, *args: str, check: bool = False) -> subprocess.CompletedPro
                           check=check)
 
 
+#: The campaign's modules that only read records and write the report (and this one, which
+#: only names commits): a run never imports them, so a change to them leaves
+#: :func:`git_commit` where it was.
+REPORT_ONLY = tuple(f"rllib_cohet/campaign/{m}.py" for m in (
+    "report", "verdicts", "statistics", "figures", "paper", "rliable_section", "versions",
+    "git"))
+
+
+def _run_pathspec() -> list[str]:
+    return [*RUN_INPUTS, *(f":(exclude){p}" for p in REPORT_ONLY)]
+
+
 def git_commit(root: Path = ROOT) -> str:
     """The code's commit: the short hash of the last commit that changed :data:`RUN_INPUTS`
-    (what a run executes), ``-dirty`` when a tracked file of them differs from it.
+    (what a run executes) outside :data:`REPORT_ONLY`, ``-dirty`` when a tracked file of
+    them differs from it.
 
-    Not HEAD's: the records' own commits (``--commit-records``), docs and README move HEAD
-    without changing a run, so rows of one frozen code state carry one commit.
+    Not HEAD's: the records' own commits (``--commit-records``), docs, README and the report's
+    code move HEAD without changing a run, so rows of one frozen code state carry one commit.
     """
-    commit = (_git(root, "log", "-1", "--format=%h", "--", *RUN_INPUTS).stdout.strip()
+    spec = _run_pathspec()
+    commit = (_git(root, "log", "-1", "--format=%h", "--", *spec).stdout.strip()
               or _git(root, "rev-parse", "--short", "HEAD").stdout.strip() or "unknown")
     changed = _git(root, "status", "--porcelain", "--untracked-files=no", "--",
-                   *RUN_INPUTS).stdout
+                   *spec).stdout
     return commit + ("-dirty" if changed else "")
 
 

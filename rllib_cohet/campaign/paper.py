@@ -77,5 +77,23 @@ SCALE_CAUSES = {
                      "on the paper's scale); 1.2.11 also gave all sub-envs one landmark "
                      "layout.",
 }
+#: What still separates the scales where the cell ran ``environment.vmas_semantics: "1.2"``
+#: (profile v2's joint passage, reverse transport and simple spread), replacing SCALE_CAUSES.
+SCALE_CAUSES_1_2 = {
+    "joint_passage": "run under `vmas_semantics: \"1.2\"` (1.2.x's count: a sphere against a "
+                     "perimeter wall costs 14 x -0.06 per step): the paper's penalty, yet the "
+                     "policies learnt here rarely touch a wall, so returns stay near +0.7. A "
+                     "policy pressing the spheres against a wall scores about -190 per episode "
+                     "under VMAS 1.2.11 and under \"1.2\" alike (docs/reference_profile.md); "
+                     "the paper's -55 to -112 mean one sphere on a wall in a third to two "
+                     "thirds of the steps.",
+    "reverse_transport": "run under `vmas_semantics: \"1.2\"` (package mass 50, substeps 1, "
+                         "collision_force 100, as in 1.2.x): the paper's physics; what remains "
+                         "is the budget, the profile (652e0bb's package size is *unclear*) and "
+                         "changes to the physics engine between the versions.",
+    "simple_spread": "run under `vmas_semantics: \"1.2\"` (1.2.11's per-agent reward): on the "
+                     "paper's scale as it is; not reproduced: 1.2.11's one landmark layout for "
+                     "all sub-envs.",
+}
 #: Scenarios whose returns here are n_agents x those of the VMAS the paper ran (SCALE_CAUSES).
 SCALED_BY_AGENTS = ("simple_spread",)

@@ -36,6 +36,7 @@ import numpy as np
 from rllib_cohet.campaign.constants import (
     COHET,
     ENDS_EARLY,
+    ROOT,
     SCENARIOS,
     SEARCH_CSV,
     SMOOTHING_EPISODES,
@@ -55,9 +56,11 @@ from rllib_cohet.campaign.paper import (
     PAPER_TABLE2,
     PAPER_TABLE3,
     SCALE_CAUSES,
+    SCALE_CAUSES_1_2,
     SCALED_BY_AGENTS,
 )
 from rllib_cohet.campaign.plan import chosen_beta, done_keys, finished_rows, plan
+from rllib_cohet.campaign.profiles import PROFILES
 from rllib_cohet.campaign.records import RunRecord, SearchRecord, read_curve, read_records
 from rllib_cohet.campaign.rliable_section import rliable_lines
 from rllib_cohet.campaign.schedule import format_duration, job_seconds
@@ -75,7 +78,12 @@ from rllib_cohet.campaign.verdicts import (
     dominated,
     verdict,
 )
-from rllib_cohet.campaign.versions import cell_tag, report_rows, versions_lines
+from rllib_cohet.campaign.versions import (
+    cell_tag,
+    report_rows,
+    settings_versions,
+    versions_lines,
+)
 from rllib_cohet.runs import FINAL_ITERATIONS
 
 
@@ -303,11 +311,28 @@ def _metric(rec: _Records) -> list[str]:
         rs = rec.groups.get((s, "hetgppo"), [])
         ours = _finite([r.agent_return for r in rs])
         mean = float(np.mean(ours)) if ours else math.nan
+        old_vmas = _semantics(rec, s, rs) == "1.2"
         rescaled = (f"{mean / rs[0].n_agents:.3g} (ours / {rs[0].n_agents})"
-                    if s in SCALED_BY_AGENTS and ours else "")
+                    if s in SCALED_BY_AGENTS and ours and not old_vmas else "")
+        cause = SCALE_CAUSES_1_2[s] if old_vmas and s in SCALE_CAUSES_1_2 else SCALE_CAUSES[s]
         L.append(f"| {s} | {PAPER_TABLE1[s]['hetgppo']} | {mean:.3g} | {rescaled} | "
-                 f"{SCALE_CAUSES[s]} |")
+                 f"{cause} |")
     return L
+
+
+def _semantics(rec: _Records, scenario: str, rows: Sequence[RunRecord]) -> str | None:
+    """The ``environment.vmas_semantics`` the HetGPPO rows ``rows`` ran: their version's
+    experiment file says (None: no rows, rows of several versions, or a version without a
+    profile here)."""
+    versions = frozenset.intersection(*(settings_versions(r, rec.options) for r in rows)) \
+        if rows else frozenset()
+    profile = next((p for p in PROFILES.values() if p.version in versions), None)
+    if profile is None:
+        return None
+    from rllib_cohet.experiment import load_experiment
+
+    path = ROOT / profile.config(scenario, "hetgppo")
+    return load_experiment(path).settings.environment.vmas_semantics if path.exists() else None
 
 
 def _comparisons(rec: _Records) -> list[dict]:
@@ -317,9 +342,15 @@ def _comparisons(rec: _Records) -> list[dict]:
     for s in rec.options.scenarios:
         by = {label: [r.agent_return for r in rs] for (scen, label), rs in groups.items()
               if scen == s}
+        ran = {label: [settings_versions(r, rec.options) for r in rs]
+               for (scen, label), rs in groups.items() if scen == s}
         pairs = list(CLAIMS) + [(label, "hetgppo") for label in by if "(beta" in label]
         for a, b in pairs:
             if a not in by or b not in by:
+                continue
+            if not frozenset.intersection(*ran[a], *ran[b]):  # e.g. v1 not re-run vs v2
+                rows.append({"scenario": s, "a": a, "b": b, "mixed": " vs ".join(
+                    cell_tag(groups[(s, x)]) for x in (a, b))})
                 continue
             ratios = _finite([_added_ratio(rec, s, x) for x in (a, b)
                               if x.split(" (")[0] in COHET])
@@ -329,7 +360,7 @@ def _comparisons(rec: _Records) -> list[dict]:
                 "sign": PAPER_TABLE1[s][a.split(" (")[0]] - PAPER_TABLE1[s][b],
                 "family": a.split(" (")[0] in COHET and b == "hetgppo",
                 "p": welch_p_value(by[a], by[b]), "a_values": by[a], "b_values": by[b]})
-    family = [row for row in rows if row["family"]]
+    family = [row for row in rows if row.get("family")]
     for row, p in zip(family, holm_adjust([row["p"] for row in family]), strict=True):
         row["p_holm"] = p
     return rows
@@ -341,7 +372,7 @@ def _p(p: float) -> str:
 
 def _differences(rec: _Records) -> list[str]:
     rows = _comparisons(rec)
-    m = sum(row["family"] and row["p"] == row["p"] for row in rows)
+    m = sum(row.get("family", False) and row["p"] == row["p"] for row in rows)
     L = ["", "## Differences of means against HetGPPO (Welch 95% interval)", "",
          "Verdict per claim: *reproduced* (our interval excludes 0 on the side of the "
          "paper's Table 1), *contradicted* (it excludes 0 on the other side), *not "
@@ -360,10 +391,17 @@ def _differences(rec: _Records) -> list[str]:
          "the other rows are outside that family. *Detectable* is the smallest true "
          "difference these seeds would find with 80% power (Welch's test at 95%, the "
          "variances observed: (t_{0.975,ν} + t_{0.8,ν}) se): what a verdict of *not "
-         "decidable* could have missed.", "",
+         "decidable* could have missed. *Not compared*: the two cells ran different "
+         "profile versions' settings (a cell not re-run yet against one that was; "
+         "Table 1's profile column): their difference would be the settings', so it is "
+         "left out of the tests and of the family.", "",
          "| scenario | difference | paper | ours [95% CI] | p | detectable | verdict | "
          "Holm p | Holm verdict |", "|---|---|---|---|---|---|---|---|---|"]
     for row in rows:
+        if "mixed" in row:
+            L.append(f"| {row['scenario']} | {row['a']} - {row['b']} | | not compared "
+                     f"({row['mixed']}) | | | not compared | | |")
+            continue
         a, b = row["a_values"], row["b_values"]
         text, v = verdict(a, b, row["sign"], row["ratio"])
         delta = welch_detectable(a, b)

@@ -47,6 +47,15 @@ def _carried(r: RunRecord | SearchRecord, options: CampaignOptions) -> bool:
             and (r.scenario, r.variant) in options.spec.carried)
 
 
+def settings_versions(r: RunRecord | SearchRecord, options: CampaignOptions) -> frozenset[str]:
+    """The versions whose settings ``r`` ran: both the report's own and the older one for a
+    carried cell's row (its files are the same settings in both), else the row's
+    ``profile``. Two cells are compared only when one version is among every row's."""
+    if _carried(r, options):
+        return frozenset({options.spec.version, options.spec.carried_from})
+    return frozenset({r.profile})
+
+
 def report_rows(rows: Sequence, options: CampaignOptions) -> list:
     """The rows of ``rows`` (RunRecords or SearchRecords, in the order written) that the
     report of ``options.profile`` reads, in that order (see the module's docstring)."""
