@@ -874,6 +874,38 @@ def test_report_tags_each_cell_with_the_versions_it_reads(tmp_path):
     assert not any(line.startswith("- Profile versions") for line in v1_lines)
 
 
+def test_the_rerun_section_gives_each_claim_under_v1_beside_v2(tmp_path):
+    args = _args(tmp_path, "--profile", "reference", "--scenarios", "sampling")
+
+    def row(variant, seed, ret, profile="reference-v1"):
+        cohet = variant.startswith("cohet")
+        return RunRecord(f"sampling_{variant}_s{seed}" + ("_v2" if profile.endswith("2")
+                                                          else ""),
+                         "table1", "sampling", variant, 3, "20" if cohet else "",
+                         "percent" if cohet else "", "authors" if cohet else "", seed, 34,
+                         204000, ret, 3 * ret, NAN, NAN, NAN, 60.0, "abc", profile)
+
+    append_records(args.docs / "table1.csv", [
+        row("hetgppo", 0, 1.0), row("hetgppo", 1, 3.0),  # carried: both versions read it
+        row("cohet_team", 0, 10.0), row("cohet_team", 1, 12.0),  # v1, replaced by v2 below
+        row("cohet_team", 0, 0.0, "reference-v2"), row("cohet_team", 1, 2.0, "reference-v2"),
+        row("cohet_self", 0, 5.0), row("cohet_self", 1, 7.0)])  # not re-run: v1 on both sides
+    lines = _report_text(args).splitlines()
+    start = lines.index("## The re-run: CoHet - HetGPPO under v1 and under v2")
+    table = {line.split(" | ")[1]: line.split(" | ") for line in lines[start:]
+             if line.startswith("| sampling | ")}
+    # by hand: Welch se = sqrt(2/2 + 2/2) = 1.4142, 2 df, t_0.975 = 4.3027: +-6.0849
+    team = table["cohet_team - hetgppo (+17.1)"]
+    assert team[2:4] == ["9 [2.92, 15.1]", "reproduced"]  # v1: 11 - 2
+    assert team[5] == "v2 vs v1"
+    assert team[6:8] == ["-1 [-7.08, 5.08]", "not decidable at this budget"]  # v2: 1 - 2
+    self_ = table["cohet_self - hetgppo (+13.9)"]
+    assert self_[2] == self_[6] == "4 [-2.08, 10.1]" and self_[5] == "v1 vs v1"
+    # a profile without an older version has no such section
+    assert not any(line.startswith("## The re-run") for line in
+                   _report_text(replace(args, profile="reference_v1")).splitlines())
+
+
 def test_the_carried_cells_are_those_whose_v1_and_v2_files_are_the_same_settings():
     from rllib_cohet.campaign.constants import SCENARIOS, VARIANTS
     from rllib_cohet.campaign.profiles import PROFILES

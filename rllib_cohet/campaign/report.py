@@ -82,6 +82,7 @@ from rllib_cohet.campaign.versions import (
     cell_tag,
     report_rows,
     settings_versions,
+    tag,
     versions_lines,
 )
 from rllib_cohet.runs import FINAL_ITERATIONS
@@ -402,19 +403,65 @@ def _differences(rec: _Records) -> list[str]:
             L.append(f"| {row['scenario']} | {row['a']} - {row['b']} | | not compared "
                      f"({row['mixed']}) | | | not compared | | |")
             continue
-        a, b = row["a_values"], row["b_values"]
-        text, v = verdict(a, b, row["sign"], row["ratio"])
-        delta = welch_detectable(a, b)
-        if row["family"]:
-            est = float(np.mean(_finite(a)) - np.mean(_finite(b)))
-            holm = (f"{_p(row['p_holm'])} | "
-                    f"{adjusted_verdict(est, row['p_holm'], row['sign'], row['ratio'])}")
-        else:
-            holm = "| outside the family" if not dominated(row["ratio"]) else \
-                f"| {NOT_COMPARABLE}"
+        text, v, holm = _claim(row)
+        delta = welch_detectable(row["a_values"], row["b_values"])
+        holm = f"{_p(row['p_holm'])} | {holm}" if row["family"] else f"| {holm}"
         L.append(f"| {row['scenario']} | {row['a']} - {row['b']} | {row['sign']:+.3g} | "
                  f"{text} | {_p(row['p'])} | "
                  f"{'n/a' if delta != delta else f'{delta:.3g}'} | {v} | {holm} |")
+    return L
+
+
+def _claim(row: dict) -> tuple[str, str, str]:
+    """(Welch interval, verdict, Holm verdict) of one compared row of :func:`_comparisons`;
+    the Holm verdict of a row outside the family says so."""
+    a, b = row["a_values"], row["b_values"]
+    text, v = verdict(a, b, row["sign"], row["ratio"])
+    if row["family"]:
+        est = float(np.mean(_finite(a)) - np.mean(_finite(b))) if _finite(a) and _finite(b) \
+            else math.nan
+        holm = adjusted_verdict(est, row["p_holm"], row["sign"], row["ratio"])
+    else:
+        holm = NOT_COMPARABLE if dominated(row["ratio"]) else "outside the family"
+    return text, v, holm
+
+
+def _rerun(rec: _Records) -> list[str]:
+    """The paper's claims (each CoHet variant at the authors' beta minus HetGPPO) as the older
+    version's rows alone give them (that version's own report) beside this report's: what
+    the re-run changed. Nothing for a profile without an older version."""
+    spec = rec.options.spec
+    older = next((p for p in PROFILES.values() if p.version == spec.carried_from), None)
+    if older is None:
+        return []
+    old_rec = _records(dataclasses.replace(rec.options, profile=older.name))
+    old, new = ({(r["scenario"], r["a"]): r for r in _comparisons(x) if r["b"] == "hetgppo"}
+                for x in (old_rec, rec))
+    v_old, v_new = tag(older.version), tag(spec.version)
+    L = ["", f"## The re-run: CoHet - HetGPPO under {v_old} and under {v_new}", "",
+         f"The paper's claims (each CoHet variant at the authors' beta above HetGPPO; the "
+         f"paper's difference in brackets), from the `{v_old}` rows alone (the report of "
+         f"`--profile {older.name}`) and from this report's rows. The *cells* column gives "
+         f"the versions the {v_new} side read (Table 1's profile column), CoHet's then "
+         f"HetGPPO's: a pair whose cells are both still `{v_old}` has not been re-run yet, "
+         "and its two sides agree. Each side's Holm verdict is over its own report's family.",
+         "",
+         f"| scenario | difference (paper) | {v_old} [95% CI] | {v_old} verdict | "
+         f"{v_old} Holm | cells | {v_new} [95% CI] | {v_new} verdict | {v_new} Holm |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    for s in rec.options.scenarios:
+        for a in COHET:
+            sides = [old.get((s, a)), new.get((s, a))]
+            if not any(sides):
+                continue
+            paper = PAPER_TABLE1[s][a] - PAPER_TABLE1[s]["hetgppo"]
+            cells = ["n/a | n/a | n/a" if r is None else
+                     f"not compared ({r['mixed']}) | | " if "mixed" in r else
+                     " | ".join(_claim(r)) for r in sides]
+            tags = " vs ".join(cell_tag(rec.groups.get((s, x), [])) or "n/a"
+                               for x in (a, "hetgppo"))
+            L.append(f"| {s} | {a} - hetgppo ({paper:+.3g}) | {cells[0]} | {tags} | "
+                     f"{cells[1]} |")
     return L
 
 
@@ -624,7 +671,7 @@ def write_report(options: CampaignOptions) -> Path:
     lines = [*_header(rec), *_budget_lines(rec.options),
              *versions_lines(rec.options, [*rec.t1, *rec.t3, *rec.searched]),
              *_campaign_lines(rec),
-             *_table1(rec), *_metric(rec), *_differences(rec), *_table2(rec),
+             *_table1(rec), *_metric(rec), *_differences(rec), *_rerun(rec), *_table2(rec),
              *rliable_lines(options.docs, rec.t1, rec.rel), *_figures(rec),
              *_table3(rec), *_beta_search(rec), *_heterogeneity(rec), *_full_budget(),
              *_project_profile(options.results_md)]
