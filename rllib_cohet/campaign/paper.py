@@ -91,9 +91,11 @@ SCALE_CAUSES_1_2 = {
                          "collision_force 100, as in 1.2.x): the paper's physics; what remains "
                          "is the budget, the profile (652e0bb's package size is *unclear*) and "
                          "changes to the physics engine between the versions.",
-    "simple_spread": "run under `vmas_semantics: \"1.2\"` (1.2.11's per-agent reward): on the "
-                     "paper's scale as it is; not reproduced: 1.2.11's one landmark layout for "
-                     "all sub-envs.",
+    "simple_spread": "run under `vmas_semantics: \"1.2\"` (1.2.11's per-agent reward, about "
+                     "1/n_agents of 1.5.2's): the paper's values lie between this scale and "
+                     "1.5.2's (docs/reference_profile.md), so which VMAS or metric produced "
+                     "them is *unclear*; not reproduced: 1.2.11's one landmark layout for all "
+                     "sub-envs.",
 }
 #: Scenarios whose returns here are n_agents x those of the VMAS the paper ran (SCALE_CAUSES).
 SCALED_BY_AGENTS = ("simple_spread",)
